@@ -273,6 +273,38 @@ def test_clearance_is_positive_and_right_when_the_arm_passes_by():
     assert log.clearance[ball] == pytest.approx(1.5 - 1.0 - 0.1 - 0.02, abs=0.01)
 
 
+def _every_tick_clearance(sim, q, obstacle) -> np.ndarray:
+    """Brute force: pose the arm at every logged state and ask PyBullet for the distance."""
+    distances = []
+    for row in q:
+        sim.reset(row)
+        points = sim.client.getClosestPoints(sim.body, obstacle, 5.0)
+        distances.append(min(p[8] for p in points))
+    return np.array(distances)
+
+
+@pytest.mark.parametrize("robot", ["planar2r", "kuka_iiwa"])
+def test_the_scheduled_clearance_is_the_minimum_over_every_tick(robot):
+    # The monitor skips queries while no point of the arm can have come closer:
+    # its minimum must still be the one measured tick by tick.
+    with Simulator(robot) as sim:
+        if robot == "planar2r":
+            near = sim.add_sphere([0.0, 1.5, 0.1], 0.1)
+            far = sim.add_sphere([-1.2, -1.2, 0.1], 0.15)
+            program = lspb([0.0, rad(120.0)], [math.pi, rad(100.0)], tf=2.0, acc=4.0)
+        else:
+            home = np.asarray(sim.robot.home, dtype=float)
+            near = sim.add_sphere([0.45, 0.25, 0.55], 0.08)
+            far = sim.add_box([-0.6, -0.5, 0.3], [0.1, 0.1, 0.3])
+            program = lspb(home, home + np.array([1.2, 0.5, 0.0, -0.6, 0.0, 0.5, 0.0]), tf=1.5, acc=6.0)
+        log = sim.execute(program)
+        for ob in (near, far):
+            exact = _every_tick_clearance(sim, log.q, ob)
+            assert log.clearance[ob] == pytest.approx(exact[1:].min(), abs=1e-6)  # tick 0 is the start, not run
+            tick = int(np.argmin(np.abs(log.t - log.clearance_time[ob])))
+            assert exact[tick] == pytest.approx(exact[1:].min(), abs=1e-6)
+
+
 def test_folding_the_iiwa_wrist_into_its_forearm_is_a_self_collision():
     with Simulator("kuka_iiwa") as sim:
         folded = np.array([0.02, 0.71, 1.29, -1.76, 0.24, 2.08, -0.33])  # link 7 inside link 5

@@ -96,8 +96,48 @@ class SimArm:
         self._hold_fixed_joints()
         if self_collision:
             self._filter_self_collision()
+        self.lever_arms = self._lever_arms()
 
     # ---------------------------------------------------------------- setup
+    def _lever_arms(self) -> np.ndarray:
+        """Per controlled joint, a bound (m) on how far any point it moves lies from its axis, in every pose.
+
+        Joint j moves its child link and everything beyond it. A point of
+        link i lies within r_i (its frame origin to the farthest corner of
+        its bounding box) of that origin, which lies within the joint
+        offsets |o_l - o_parent(l)| summed down the chain from o_j, and o_j
+        is on the axis. Offsets and r_i are rigid, so measuring them once
+        at ``home`` bounds all poses. The contact monitor turns these into
+        a bound on how fast the arm can approach an obstacle.
+        """
+        c, body = self.client, self.body
+        links = sorted(i for i in self.link_names if i >= 0)
+        parent = {i: self._infos[i][16] for i in links}
+        origins = {-1: np.asarray(c.getBasePositionAndOrientation(body)[0])}
+        for state, link in zip(c.getLinkStates(body, links), links) if links else ():
+            origins[link] = np.asarray(state[4])
+        reach = {}
+        for link, origin in origins.items():
+            lo, hi = (np.asarray(v) for v in c.getAABB(body, link))
+            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            reach[link] = float(np.linalg.norm(corners - origin, axis=1).max())
+
+        def depth_from(joint: int, link: int) -> float | None:
+            """Offsets from joint's origin down to link's origin, or None when link does not hang below joint."""
+            total = 0.0
+            while link != joint:
+                if link == -1:
+                    return None
+                total += float(np.linalg.norm(origins[link] - origins[parent[link]]))
+                link = parent[link]
+            return total
+
+        arms = []
+        for joint in self.joints:
+            below = [(depth, link) for link in links if (depth := depth_from(joint, link)) is not None]
+            arms.append(max(depth + reach[link] for depth, link in below))
+        return np.array(arms)
+
     def _joint_indices(self, infos) -> list[int]:
         by_name = {info[1].decode(): info[0] for info in infos}
         missing = [name for name in self.model.joint_names if name not in by_name]

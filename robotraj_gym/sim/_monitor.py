@@ -10,31 +10,55 @@ Policy (measured on this kind of machine, see benchmarks/bench_sim.py):
   apart than 0 m (Bullet's speculative margin) are not contacts.
 * **Clearance** (``getClosestPoints``) costs 3 us per obstacle for the 2R
   and up to 40 us for the mesh links of the iiwa, as much as a whole tick.
-  So it is measured every :data:`CLEARANCE_EVERY` ticks while the arm is
-  farther than :data:`NEAR_CLEARANCE` from every obstacle, and every tick
-  once it has come closer. Each query asks only for points closer than the
-  best distance so far (nothing else can change the minimum), so queries
-  near an obstacle stay cheap. The minimum is therefore exact to the tick
-  below ``NEAR_CLEARANCE`` and sampled every 50 ms above it; a contact is
-  never missed, because contacts are read every tick.
+  So each obstacle is measured only when its minimum could have changed.
+  :func:`travel_bound` adds up, tick by tick, how far any point of the arm
+  can have moved (each joint's speed times its lever arm, the farthest
+  the arm reaches beyond that joint's axis, with a margin for tracking
+  error). A query that finds the obstacle at distance ``d`` above the best
+  distance so far ``b`` means nothing changes until the arm can have
+  travelled ``d - b``; one that finds nothing within ``b +``
+  :data:`NEAR_CLEARANCE` waits until it can have travelled that far. While
+  the arm closes in, that is every tick; while it moves away, passes far
+  off or slows down in a blend, rarely. The minimum is the one measured
+  every tick (tested), at a fraction of the queries; a contact is never
+  missed either way, because contacts are read every tick.
 """
 
 from __future__ import annotations
 
 from types import MappingProxyType
 
+import numpy as np
+
 import pybullet
 
 from .log import Contact
 
-__all__ = ["ContactMonitor", "CLEARANCE_RANGE", "NEAR_CLEARANCE", "CLEARANCE_EVERY"]
+__all__ = ["ContactMonitor", "CLEARANCE_RANGE", "NEAR_CLEARANCE", "CLEARANCE_EVERY", "travel_bound"]
 
 #: Obstacles farther than this (m) report an infinite clearance.
 CLEARANCE_RANGE = 5.0
-#: Below this clearance (m) it is measured every tick ...
+#: How far (m) beyond the best distance so far a clearance query looks.
 NEAR_CLEARANCE = 0.1
-#: ... above it every this many ticks (50 ms at the 5 ms servo period).
+#: Kept for callers of earlier versions: ticks between two clearance
+#: queries when nothing limited the arm's speed.
 CLEARANCE_EVERY = 10
+#: Safety factor on the planned joint speeds: under physics the arm may
+#: run a little ahead of its setpoints.
+SPEED_MARGIN = 1.25
+
+
+def travel_bound(qd, lever_arms, dt: float) -> np.ndarray:
+    """How far (m) any point of the arm can have moved from tick 0 to each tick ``(N,)``.
+
+    Joint j turning at ``|qd_j|`` moves a point at most ``lever_arms[j]``
+    from its axis at ``|qd_j| * lever_arms[j]``; over a tick the faster
+    of its two ends counts, and the sum over joints, times
+    :data:`SPEED_MARGIN`, bounds every point.
+    """
+    speed = np.abs(np.asarray(qd, dtype=float)) @ np.asarray(lever_arms, dtype=float)
+    per_tick = np.maximum(speed[1:], speed[:-1]) * (SPEED_MARGIN * float(dt))
+    return np.concatenate([[0.0], np.cumsum(per_tick)])
 
 
 class ContactMonitor:
@@ -46,7 +70,7 @@ class ContactMonitor:
     much as the query); :meth:`contacts` and :meth:`clearance` sum up.
     """
 
-    def __init__(self, client_id: int, arm, obstacles, plane: int):
+    def __init__(self, client_id: int, arm, obstacles, plane: int, *, travel: np.ndarray):
         self._cid = client_id
         self._arm = arm
         self._obstacles = tuple(obstacles)
@@ -54,21 +78,29 @@ class ContactMonitor:
         self.touched: list[tuple[int, tuple]] = []
         self.best = {ob: float("inf") for ob in self._obstacles}
         self.best_tick = {ob: 0 for ob in self._obstacles}
+        self._travel = np.asarray(travel, dtype=float)  # travel_bound of the run
+        self._due = {ob: 0 for ob in self._obstacles}
         #: The next tick at which clearance is measured (the loop updates it).
         self.next_tick = 0 if self._obstacles else float("inf")
 
     def measure_clearance(self, k: int) -> int:
-        """Update the closest distance to every obstacle; return the next tick to measure."""
-        closest, body, cid = pybullet.getClosestPoints, self._arm.body, self._cid
-        for ob in self._obstacles:
-            radius = min(self.best[ob], CLEARANCE_RANGE)
-            points = closest(body, ob, radius, physicsClientId=cid)
+        """Measure the obstacles that are due at tick ``k``; return the next tick any one is due."""
+        closest, body, cid, due, best = pybullet.getClosestPoints, self._arm.body, self._cid, self._due, self.best
+        travel = self._travel
+        for ob, tick in due.items():
+            if k < tick:
+                continue
+            b = best[ob]
+            points = closest(body, ob, min(b + NEAR_CLEARANCE, CLEARANCE_RANGE), physicsClientId=cid)
             if points:
                 d = min(p[8] for p in points)
-                if d < self.best[ob]:
-                    self.best[ob], self.best_tick[ob] = d, k
-        near = any(d < NEAR_CLEARANCE for d in self.best.values())
-        return k + (1 if near else CLEARANCE_EVERY)
+                if d < b:
+                    best[ob], self.best_tick[ob], b = d, k, d
+                gap = d - b
+            else:
+                gap = NEAR_CLEARANCE
+            due[ob] = max(k + 1, int(travel.searchsorted(travel[k] + gap)))
+        return min(due.values())
 
     # ------------------------------------------------------------ summary
     def _kind(self, other: int) -> str:

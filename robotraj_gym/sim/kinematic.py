@@ -22,10 +22,9 @@ Collision policy: every tick is checked (the same fine check as the physics
 loop: contacts after the pose is set). It is cheap because nothing is
 simulated: setting 7 joints costs about 4 us, collision detection about
 6 us and reading the contacts 1 us for the KUKA iiwa, against about 42 us
-for one physics tick. Clearance follows the monitor's policy (exact per tick
-within :data:`~robotraj_gym.sim.NEAR_CLEARANCE` of an obstacle, every
-:data:`~robotraj_gym.sim.CLEARANCE_EVERY` ticks farther away), decided per
-obstacle (see :meth:`KinematicRun._measure_clearance`).
+for one physics tick. Clearance follows the monitor's policy (each obstacle
+asked only when its minimum could have changed, given how fast the arm can
+move: see :mod:`robotraj_gym.sim._monitor`).
 
 Because the pose jumps from setpoint to setpoint, a penetration is reported
 as it is, never pushed out: ``Contact.max_penetration`` is the geometric
@@ -39,7 +38,6 @@ import time
 import numpy as np
 import pybullet
 
-from ._monitor import CLEARANCE_EVERY, CLEARANCE_RANGE, NEAR_CLEARANCE, ContactMonitor
 from .log import ExecutionLog
 from .setpoints import setpoints
 
@@ -65,9 +63,8 @@ class KinematicRun:
         self.samples = samples
         self.n_ticks = samples.t.size
         has_monitor = bool(sim.obstacles) or sim.self_collision
-        self.monitor = ContactMonitor(self.cid, sim.arm, sim.obstacles, sim.plane) if has_monitor else None
+        self.monitor = sim.contact_monitor(samples) if has_monitor else None
         self.torques = bool(torques)
-        self._due = {ob: 0 for ob in sim.obstacles}  # next tick to measure each obstacle's clearance
         self._q = samples.q.tolist()
         self._qd = samples.qd.tolist()
         self._tau = np.zeros(samples.q.shape)
@@ -81,7 +78,8 @@ class KinematicRun:
             return
         body, joints, cid = self.arm.body, self.arm.joints, self.cid
         reset, detect, contacts = pybullet.resetJointStatesMultiDof, pybullet.performCollisionDetection, pybullet.getContactPoints
-        monitor, measure = self.monitor, self._measure_clearance
+        monitor = self.monitor
+        next_clearance = 0 if monitor is None else monitor.next_tick
         q, qd = self._q, self._qd
         for k in range(self.done, stop):
             reset(body, joints, [[v] for v in q[k]], [[v] for v in qd[k]], physicsClientId=cid)
@@ -91,33 +89,13 @@ class KinematicRun:
                 points = contacts(body, -1, -2, -2, cid)
                 if points:
                     monitor.touched.append((k, points))
-                measure(k)
+                if k >= next_clearance:
+                    next_clearance = monitor.measure_clearance(k)
+        if monitor is not None:
+            monitor.next_tick = next_clearance
         if self.torques:
             self._inverse_dynamics(self.done, stop)
         self.done = stop
-
-    def _measure_clearance(self, k: int) -> None:
-        """The monitor's clearance policy, decided per obstacle.
-
-        An obstacle within :data:`NEAR_CLEARANCE` is measured every tick,
-        one farther away every :data:`CLEARANCE_EVERY` ticks, each query
-        only for points closer than its best distance so far. The servo
-        loop's monitor switches every obstacle to every tick as soon as any
-        one is near, which costs a far obstacle (up to 100 us a query on the
-        iiwa's meshes) as much as a near one, for no change in its minimum.
-        """
-        monitor, due = self.monitor, self._due
-        closest, body, cid = pybullet.getClosestPoints, self.arm.body, self.cid
-        for ob, tick in due.items():
-            if k < tick:
-                continue
-            best = monitor.best[ob]
-            points = closest(body, ob, min(best, CLEARANCE_RANGE), physicsClientId=cid)
-            if points:
-                d = min(p[8] for p in points)
-                if d < best:
-                    monitor.best[ob], monitor.best_tick[ob], best = d, k, d
-            due[ob] = k + (1 if best < NEAR_CLEARANCE else CLEARANCE_EVERY)
 
     def _inverse_dynamics(self, start: int, stop: int) -> None:
         arm, cid = self.arm, self.cid

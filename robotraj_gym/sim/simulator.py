@@ -17,7 +17,7 @@ from pybullet_utils.bullet_client import BulletClient
 from ..planning import SERVO_PERIOD, Samples
 from ._arm import ROBOT_NAMES, SimArm, resolve_robot, robot_label
 from ._loop import CONTROL_MODES, ServoRun
-from ._monitor import ContactMonitor
+from ._monitor import ContactMonitor, travel_bound
 from ._servo import commands_for
 from .log import ExecutionLog
 from .setpoints import check_servo_period, setpoints
@@ -363,7 +363,7 @@ class Simulator:
 
     def start(self, prepared: "Prepared") -> ServoRun:
         """A run of a prepared program from the current state, not yet advanced (for :func:`record`)."""
-        monitor = ContactMonitor(self._cid, self.arm, self._obstacles, self.plane) if self._contact_possible() else None
+        monitor = self.contact_monitor(prepared.samples) if self._contact_possible() else None
         return ServoRun(
             self._cid,
             self.arm,
@@ -374,6 +374,11 @@ class Simulator:
             substeps=self.physics_substeps,
             monitor=monitor,
         )
+
+    def contact_monitor(self, samples) -> ContactMonitor:
+        """A monitor for one run of ``samples`` on this simulator (its speed bound from their velocities)."""
+        travel = travel_bound(samples.qd, self.arm.lever_arms, self.servo_dt)
+        return ContactMonitor(self._cid, self.arm, self._obstacles, self.plane, travel=travel)
 
     def _contact_possible(self) -> bool:
         """Whether anything can touch the arm: only then are contacts read every tick (about 1 us each)."""
