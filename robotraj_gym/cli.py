@@ -154,7 +154,7 @@ def _add_grade(sub) -> None:
 
 # The demo names, known without importing the simulator (so that commands
 # that must work without PyBullet, such as grading, never load it).
-_DEMOS = ("example-7.1",)
+_DEMOS = ("example-7.1", "agent")
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -162,11 +162,26 @@ def _demo(args: argparse.Namespace) -> int:
 
     matplotlib.use("Agg")  # the figure is written; the GUI is PyBullet's own window
     from .sim import GuiUnavailableError
-    from .sim.demo import run_demo
 
     out = Path(args.out) if args.out else Path("figures") / f"demo-{args.name}.png"
+    if args.name != "agent" and (args.model or args.episodes is not None):
+        print(f"robotraj demo: --model and --episodes belong to the agent demo, not {args.name}", file=sys.stderr)
+        return 2
     try:
-        run_demo(args.name, out=out, gif=args.gif, gui=args.gui)
+        if args.name == "agent":
+            if not args.model:
+                print("robotraj demo agent: give --model PATH (a model.zip written by robotraj train)", file=sys.stderr)
+                return 2
+            if not Path(args.model).is_file():
+                print(f"robotraj demo agent: no model at {args.model}", file=sys.stderr)
+                return 2
+            from .rl.demo import agent_demo
+
+            agent_demo(args.model, out=out, gif=args.gif, gui=args.gui, episodes=args.episodes or 3, seed=args.seed, physics=args.physics)
+        else:
+            from .sim.demo import run_demo
+
+            run_demo(args.name, out=out, gif=args.gif, gui=args.gui)
     except GuiUnavailableError as exc:
         print(f"robotraj demo: {exc}", file=sys.stderr)
         return 2
@@ -175,10 +190,14 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _add_demo(sub) -> None:
     p = sub.add_parser("demo", help="run a demo on a simulated arm (headless; --gui opens PyBullet's window)")
-    p.add_argument("name", choices=_DEMOS, help="which demo")
-    p.add_argument("--out", help="figure of desired vs measured joints (default figures/demo-NAME.png)")
-    p.add_argument("--gif", help="also write a GIF of the run to this path")
+    p.add_argument("name", choices=_DEMOS, help="example-7.1: the chapter's example on the 2R arm; agent: a trained policy against the straight move")
+    p.add_argument("--out", help="figure to write (default figures/demo-NAME.png)")
+    p.add_argument("--gif", help="also write a GIF of the run(s) to this path")
     p.add_argument("--gui", action="store_true", help="also show the run in PyBullet's window (needs a display)")
+    p.add_argument("--model", help="agent: a model.zip written by robotraj train")
+    p.add_argument("--episodes", type=int, default=None, help="agent: how many held-out episodes (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="agent: picks the held-out seeds, as robotraj evaluate --seed")
+    p.add_argument("--physics", action=argparse.BooleanOptionalAction, default=True, help="agent: execute with dynamics (default) or ideal tracking")
     p.set_defaults(handler=_demo)
 
 

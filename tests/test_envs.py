@@ -157,6 +157,34 @@ def test_link_clearance_is_the_box_distance():
     np.testing.assert_allclose(d[2, 0], -0.02 - 0.1)  # centre inside the box: minus (depth + radius)
 
 
+def test_the_way_out_points_where_the_clearance_grows():
+    # observation slots 6-8: unit gradient of the straight segment's worst clearance, and the step that clears it
+    env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False).unwrapped
+    task = env.task
+    checked = 0
+    for seed in range(20):
+        obs, info = env.reset(seed=seed, options={"blocked": True})
+        s = env._scenario
+        slots = obs[10:].reshape(env.max_obstacles, 9)
+        segment = task.segment(s.start, s.goal)
+        for i, (centre, radius) in enumerate(zip(s.extra["centers"], s.extra["radii"])):
+            direction, step = slots[i, 6:8].astype(float), float(slots[i, 8])
+            assert np.linalg.norm(direction) == pytest.approx(1.0, abs=1e-5)
+            per_pose = [task.clearances(q[None], centre[None], radius[None])[0] for q in segment]
+            closest = segment[int(np.argmin(per_pose))]
+            before = task.clearances(closest[None], centre[None], radius[None])[0]
+            after = task.clearances((closest + 1e-3 * direction)[None], centre[None], radius[None])[0]
+            sideways = task.clearances((closest + 1e-3 * np.array([-direction[1], direction[0]]))[None], centre[None], radius[None])[0]
+            assert after > before and after - before >= sideways - before - 1e-9  # uphill, and steepest
+            if before < 0:  # a penetration: the linearised step along the way out clears most of it
+                assert step > 0
+                moved = task.clearances((closest + step * direction)[None], centre[None], radius[None])[0]
+                assert moved > before / 2
+                checked += 1
+    assert checked >= 15
+    env.close()
+
+
 def test_every_generated_2r_episode_has_a_witness_that_succeeds():
     env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False).unwrapped
     for seed in range(60):

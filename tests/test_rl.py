@@ -95,3 +95,34 @@ def test_cli_evaluate_writes_markdown_and_json(tmp_path, capsys):
     assert "| straight |" in capsys.readouterr().out
     assert json.loads(out.read_text())["episodes"] == 4
     assert main(["evaluate", "--episodes", "4"]) == 2
+
+
+def test_linear_schedules_in_the_hyperparameters_reach_sb3_as_callables():
+    config = TrainConfig(hyperparams={"learning_rate": "linear:0.001"})
+    rate = config.model_kwargs()["learning_rate"]
+    assert rate(1.0) == pytest.approx(0.001) and rate(0.25) == pytest.approx(0.00025)
+    assert config.to_json()["hyperparams"]["learning_rate"] == "linear:0.001"  # the file keeps what was asked
+    with pytest.raises(ValueError, match="linear:<start value>"):
+        TrainConfig(hyperparams={"learning_rate": "linear:fast"}).model_kwargs()
+
+
+def test_agent_demo_writes_the_figure_and_gif_and_matches_evaluate(smoke_run, tmp_path, capsys):
+    from robotraj_gym.rl.demo import agent_demo
+
+    png, gif = tmp_path / "agent.png", tmp_path / "agent.gif"
+    demo = agent_demo(smoke_run.model_path, out=png, gif=gif, episodes=2, seed=1, physics=False, echo=lambda line: None)
+    import imageio.v3 as iio
+
+    assert png.stat().st_size > 10_000 and iio.imread(gif).shape[1:] == (240, 320, 3)
+    # the demo's learned episodes are the evaluation's (same held-out seeds, same env, same policy)
+    evaluation = evaluate_model(smoke_run.model_path, episodes=2, seed=1)
+    assert [ep.seed for ep in demo.episodes] == held_out_seeds(1, 2)
+    assert np.mean([ep.learned["success"] for ep in demo.episodes]) == pytest.approx(evaluation.success.mean)
+    assert all(ep.learned_frame.shape == (240, 320, 3) for ep in demo.episodes)
+
+
+def test_cli_demo_agent_needs_a_model(tmp_path, capsys):
+    assert main(["demo", "agent", "--out", str(tmp_path / "a.png")]) == 2
+    assert "--model" in capsys.readouterr().err
+    assert main(["demo", "agent", "--model", str(tmp_path / "missing.zip")]) == 2
+    assert main(["demo", "example-7.1", "--model", "x.zip"]) == 2

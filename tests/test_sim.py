@@ -305,6 +305,23 @@ def test_the_scheduled_clearance_is_the_minimum_over_every_tick(robot):
             assert exact[tick] == pytest.approx(exact[1:].min(), abs=1e-6)
 
 
+def test_contacts_read_only_when_reachable_are_those_read_every_tick():
+    # Only obstacles can touch the 2R, so the monitor reads contacts only once the
+    # travel bound says one can have been reached; reading every tick must agree.
+    program = lspb([0.0, 0.3], [math.pi, 0.0], tf=3.0, acc=2.0)
+    logs = []
+    for every_tick in (False, True):
+        with Simulator("planar2r") as sim:
+            sim.add_sphere([0.0, 1.5, 0.1], 0.1)
+            sim.add_sphere([-1.0, 1.0, 0.1], 0.1)
+            sim.arm.can_touch_floor = every_tick  # a floor in reach forces reading every tick
+            logs.append(sim.execute(program))
+    scheduled, every = logs
+    assert scheduled.collided and scheduled.contacts == every.contacts
+    assert scheduled.clearance == every.clearance
+    np.testing.assert_array_equal(scheduled.q, every.q)
+
+
 def test_folding_the_iiwa_wrist_into_its_forearm_is_a_self_collision():
     with Simulator("kuka_iiwa") as sim:
         folded = np.array([0.02, 0.71, 1.29, -1.76, 0.24, 2.08, -0.33])  # link 7 inside link 5

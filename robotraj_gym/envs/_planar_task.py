@@ -56,6 +56,7 @@ MAX_DRAWS = 60  # episode draws before giving up on the conditions
 _CANDIDATES = 8  # centres tried at once for each obstacle of a draw
 _RANDOM_WITNESSES = 8  # random actions tried when no ranked detour works
 _PLANNED_CANDIDATES = 6  # best-ranked detours planned and checked
+_GRADIENT_STEP = 1e-4  # rad, central differences of the clearance
 
 
 @dataclass(frozen=True)
@@ -81,13 +82,38 @@ class PlanarTask:
     def segment(self, start, goal) -> np.ndarray:
         return straight_line(start, goal, line_samples_for(start, goal, self.reach, _SEGMENT_RESOLUTION))
 
-    def line_features(self, start, goal, centers, radii) -> tuple[np.ndarray, np.ndarray]:
-        """Per obstacle: the straight segment's smallest clearance (m) and where along it (0..1)."""
+    def line_features(self, start, goal, centers, radii) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per obstacle: the straight segment's smallest clearance (m), where along it (0..1), and the way out.
+
+        The way out ``(M, 3)`` is the joint-space gradient of that
+        obstacle's clearance at the segment's closest configuration, as a
+        unit direction (2) and the linearised joint-space step (rad) along it
+        that would bring the clearance to zero (``-clearance / |gradient|``,
+        clipped to +-pi; negative when the segment is already clear). Central
+        differences of the exact link-circle distance; the gradient tells a
+        policy which way a via point must move, which the obstacle's
+        Cartesian centre only implies through the arm's kinematics.
+        """
         if len(centers) == 0:
-            return np.zeros(0), np.zeros(0)
+            return np.zeros(0), np.zeros(0), np.zeros((0, 3))
         q = self.segment(start, goal)
         per = clearance_along(q, centers, radii, self.robot.l1, self.robot.l2)
-        return per.min(axis=0), per.argmin(axis=0) / max(len(q) - 1, 1)
+        worst = per.argmin(axis=0)
+        clear = per[worst, np.arange(len(radii))]
+        return clear, worst / max(len(q) - 1, 1), self._way_out(q[worst], clear, centers, radii)
+
+    def _way_out(self, closest: np.ndarray, clear: np.ndarray, centers, radii) -> np.ndarray:
+        m = len(radii)
+        steps = np.array([[_GRADIENT_STEP, 0.0], [-_GRADIENT_STEP, 0.0], [0.0, _GRADIENT_STEP], [0.0, -_GRADIENT_STEP]])
+        probes = (closest[:, None, :] + steps[None]).reshape(-1, 2)  # (4M, 2): obstacle i's probes at 4i..4i+3
+        values = clearance_along(probes, centers, radii, self.robot.l1, self.robot.l2).reshape(m, 4, m)
+        own = values[np.arange(m), :, np.arange(m)]  # (M, 4): each obstacle's clearance at its own probes
+        gradient = np.column_stack([own[:, 0] - own[:, 1], own[:, 2] - own[:, 3]]) / (2.0 * _GRADIENT_STEP)
+        norm = np.linalg.norm(gradient, axis=1)
+        safe = np.where(norm > 1e-9, norm, 1.0)
+        direction = np.where(norm[:, None] > 1e-9, gradient / safe[:, None], 0.0)
+        step = np.where(norm > 1e-9, np.clip(-clear / safe, -math.pi, math.pi), 0.0)
+        return np.column_stack([direction, step])
 
     # ------------------------------------------------------------ drawing
     def draw_endpoints(self, rng) -> tuple[np.ndarray, np.ndarray]:

@@ -48,6 +48,7 @@ class Scenario:
     witness: np.ndarray | None = None  # an action known to succeed (kinematically), if one was searched
     line_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     line_fraction: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    line_escape: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # planar tasks: unit gradient (2), step (rad)
     extra: dict = field(default_factory=dict)
 
 

@@ -52,7 +52,7 @@ class SequentialVia2REnv(gym.Env):
     2 (optional)  with ``duration_action=True``: segment timing scaled by 2**a.
     ============  ============================================================
 
-    **Observation space**: ``Box(float32, (11 + 6 * max_obstacles,))``: the
+    **Observation space**: ``Box(float32, (11 + 9 * max_obstacles,))``: the
     :class:`ViaPoint2REnv` layout (q and qd are the arm's state after the
     segment: measured with physics; the straight-segment features run from
     the current q to the goal) plus, last, the fraction of ``max_segments``
@@ -156,7 +156,7 @@ class SequentialVia2REnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         s, task = self._scenario, self._episodes.task
-        s.line_clearance, s.line_fraction = task.line_features(self._q, s.goal, s.extra["centers"], s.extra["radii"])
+        s.line_clearance, s.line_fraction, s.line_escape = task.line_features(self._q, s.goal, s.extra["centers"], s.extra["radii"])
         q, qd = self._measured
         return planar_observation(self.observation_space, self.robot, q, qd, s, self.max_obstacles, extra=(self._segments / self.max_segments,))
 

@@ -24,7 +24,7 @@ __all__ = ["ViaPoint2REnv", "PLANAR_JOINT_LIMITS", "planar_arm"]
 PLANAR_JOINT_LIMITS = ((-math.pi, math.pi), (-2.6, 2.6))
 
 COLLISION_CHECKS = ("analytic", "pybullet")
-_OBSTACLE_FEATURES = 6  # x, y, radius, present, line clearance, line fraction
+_OBSTACLE_FEATURES = 9  # x, y, radius, present, line clearance, line fraction, way out (2 + 1)
 
 
 def planar_arm() -> Planar2R:
@@ -39,8 +39,8 @@ def planar_observation_space(robot: Planar2R, max_obstacles: int, extra: int = 0
     reach = robot.l1 + robot.l2
     low = [*lo, *-speed, *lo, -reach, -reach, -reach, -reach]
     high = [*hi, *speed, *hi, reach, reach, reach, reach]
-    low += [-2.5, -2.5, 0.0, 0.0, -1.0, 0.0] * max_obstacles + [0.0] * extra
-    high += [2.5, 2.5, 0.5, 1.0, CLEARANCE_CAP, 1.0] * max_obstacles + [1.0] * extra
+    low += [-2.5, -2.5, 0.0, 0.0, -1.0, 0.0, -1.0, -1.0, -math.pi] * max_obstacles + [0.0] * extra
+    high += [2.5, 2.5, 0.5, 1.0, CLEARANCE_CAP, 1.0, 1.0, 1.0, math.pi] * max_obstacles + [1.0] * extra
     return gym.spaces.Box(np.array(low, dtype=np.float32), np.array(high, dtype=np.float32), dtype=np.float32)
 
 
@@ -54,6 +54,7 @@ def planar_observation(space, robot, q, qd, scenario: Scenario, max_obstacles: i
     slots[:m, 3] = 1.0
     slots[:m, 4] = np.minimum(scenario.line_clearance, CLEARANCE_CAP)
     slots[:m, 5] = scenario.line_fraction
+    slots[:m, 6:9] = scenario.line_escape
     parts = [q, qd, scenario.goal, robot.fk(q)[:2], robot.fk(scenario.goal)[:2], slots.reshape(-1), np.asarray(extra, dtype=float)]
     obs = np.concatenate(parts).astype(np.float32)
     return np.clip(obs, space.low, space.high)
@@ -92,7 +93,7 @@ class ViaPoint2REnv(ViaPointTask):
     acc=max_acceleration)``; cubic and quintic segments get durations whose
     peaks meet the same speed and acceleration.
 
-    **Observation space**: ``Box(float32, (10 + 6 * max_obstacles,))``,
+    **Observation space**: ``Box(float32, (10 + 9 * max_obstacles,))``,
     ``max_obstacles = n_obstacles[1]``; values are clipped into the bounds.
 
     ===========  ==============================================  ==============
@@ -104,10 +105,14 @@ class ViaPoint2REnv(ViaPointTask):
     4-5          goal joint positions (rad)                      joint limits
     6-7          tool position x, y (m)                          +-2
     8-9          goal tool position x, y (m)                     +-2
-    10 + 6i ...  obstacle slot i: centre x, y (m), radius (m),   +-2.5, [0, .5],
+    10 + 9i ...  obstacle slot i: centre x, y (m), radius (m),   +-2.5, [0, .5],
                  present (1/0), the straight segment's smallest  {0, 1},
                  clearance to it (m, negative = penetration,     [-1, 2],
-                 capped at 2 m), where along the segment (0-1)   [0, 1]
+                 capped at 2 m), where along the segment (0-1),  [0, 1],
+                 the way out: unit joint-space gradient of that  [-1, 1],
+                 clearance at the closest configuration (2),     +-pi
+                 and the step along it (rad) that linearly
+                 brings the clearance to zero (negative: clear)
     ===========  ==============================================  ==============
 
     Empty slots are all zeros.
@@ -293,7 +298,7 @@ def new_planar_scenario(env, options: dict) -> Scenario:
 
 
 def _scenario(env, start, goal, centers, radii, blocked, witness) -> Scenario:
-    clear, frac = env.task.line_features(start, goal, centers, radii)
+    clear, frac, escape = env.task.line_features(start, goal, centers, radii)
     scenario = Scenario(
         start=np.array(start, dtype=float),
         goal=np.array(goal, dtype=float),
@@ -302,6 +307,7 @@ def _scenario(env, start, goal, centers, radii, blocked, witness) -> Scenario:
         witness=witness,
         line_clearance=clear,
         line_fraction=frac,
+        line_escape=escape,
         extra={"centers": np.array(centers, dtype=float).reshape(-1, 2), "radii": np.array(radii, dtype=float)},
     )
     env._scenario = scenario  # the straight action and the witness search read it

@@ -68,6 +68,10 @@ class TrainConfig:
         merged.update(copy.deepcopy(self.hyperparams))
         return merged
 
+    def model_kwargs(self) -> dict[str, Any]:
+        """:meth:`resolved_hyperparams` as SB3 takes them: ``"linear:X"`` becomes a schedule from X down to 0."""
+        return {name: _schedule(value) for name, value in self.resolved_hyperparams().items()}
+
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
         data["hyperparams"] = self.resolved_hyperparams()
@@ -78,3 +82,24 @@ class TrainConfig:
         data = json.loads(Path(path).read_text())
         known = {f for f in cls.__dataclass_fields__}
         return cls(**{k: v for k, v in data.items() if k in known})
+
+
+def _schedule(value):
+    """``"linear:X"`` -> X times SB3's remaining progress (1 at the start, 0 at the end); anything else as is."""
+    if isinstance(value, str) and value.startswith("linear:"):
+        try:
+            start = float(value.split(":", 1)[1])
+        except ValueError:
+            raise ValueError(f"a linear schedule is written 'linear:<start value>', got {value!r}") from None
+        return _Linear(start)
+    return value
+
+
+@dataclass(frozen=True)
+class _Linear:
+    """Picklable linear schedule (SB3 saves schedules with the model)."""
+
+    start: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.start * progress_remaining

@@ -143,7 +143,7 @@ def train(config: TrainConfig) -> TrainResult:
     out.mkdir(parents=True, exist_ok=True)
     config_path = out / "config.json"
     config_path.write_text(json.dumps(config.to_json(), indent=2))
-    hyper = config.resolved_hyperparams()
+    hyper = config.model_kwargs()
     tensorboard = str(out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
     venv = _vector_env(config)
     rows: list = []

@@ -82,7 +82,7 @@ class ServoRun:
     def _watch(self):
         """What the loop needs to read contacts and schedule clearance (None without a monitor)."""
         m = self.monitor
-        return None if m is None else (pybullet.getContactPoints, m.touched, m.measure_clearance, m.next_tick)
+        return None if m is None else (pybullet.getContactPoints, m.touched, m.measure_clearance, m.next_tick, m.next_contact)
 
     def _position_ticks(self, start: int, stop: int) -> None:
         body, joints, cid = self.arm.body, self.arm.joints, self.cid
@@ -94,20 +94,22 @@ class ServoRun:
         mode, substeps = pybullet.POSITION_CONTROL, range(self.substeps)
         watch = self._watch()
         if watch is not None:
-            contacts, touched, measure, next_clearance = watch
+            contacts, touched, measure, next_clearance, next_contact = watch
         for k in range(start, stop):
             set_motors(body, joints, mode, q[k], qd[k], forces, kp, kd, cid)
             for _ in substeps:
                 step(cid)
             states[k] = read(body, joints, cid)
             if watch is not None:
-                points = contacts(body, -1, -2, -2, cid)
-                if points:
-                    touched.append((k, points))
+                if k >= next_contact:
+                    points = contacts(body, -1, -2, -2, cid)
+                    if points:
+                        touched.append((k, points))
                 if k >= next_clearance:
                     next_clearance = measure(k)
+                    next_contact = self.monitor.next_contact
         if watch is not None:
-            self.monitor.next_tick = next_clearance
+            self.monitor.next_tick, self.monitor.next_contact = next_clearance, next_contact
 
     # --------------------------------------------------- computed torque
     def _release_motors(self) -> None:
@@ -134,7 +136,7 @@ class ServoRun:
         (q, qd, qdd), states, commanded = self._commands, self.states, self.commanded
         watch = self._watch()
         if watch is not None:
-            contacts, touched, measure, next_clearance = watch
+            contacts, touched, measure, next_clearance, next_contact = watch
         dynamics, set_motors, step, read = (
             pybullet.calculateInverseDynamics,
             pybullet.setJointMotorControlArray,
@@ -158,13 +160,15 @@ class ServoRun:
             states[k] = read(body, joints, cid)
             commanded[k] = tau
             if watch is not None:
-                points = contacts(body, -1, -2, -2, cid)
-                if points:
-                    touched.append((k, points))
+                if k >= next_contact:
+                    points = contacts(body, -1, -2, -2, cid)
+                    if points:
+                        touched.append((k, points))
                 if k >= next_clearance:
                     next_clearance = measure(k)
+                    next_contact = self.monitor.next_contact
         if watch is not None:
-            self.monitor.next_tick = next_clearance
+            self.monitor.next_tick, self.monitor.next_contact = next_clearance, next_contact
 
     def finish(self) -> None:
         """After a torque run, hand the joints back to position motors holding where they are."""

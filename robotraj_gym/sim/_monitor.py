@@ -2,12 +2,15 @@
 
 Policy (measured on this kind of machine, see benchmarks/bench_sim.py):
 
-* **Contacts** are read every tick with one ``getContactPoints(arm)`` call
+* **Contacts** are read with one ``getContactPoints(arm)`` call
   (about 1 us, 5 % of a 2R tick; the physics has already found them), but
   only when something can touch the arm: an obstacle, the floor (arms that
   are not planar), or two of its own links (self-collision on, and a pair
   of links that are not neighbours: the planar 2R has none). Points farther
-  apart than 0 m (Bullet's speculative margin) are not contacts.
+  apart than 0 m (Bullet's speculative margin) are not contacts. When the
+  floor or the arm itself can touch it, they are read every tick; when
+  only obstacles can, only from the tick at which the travel bound below
+  says the arm can have reached one (every tick while it is that close).
 * **Clearance** (``getClosestPoints``) costs 3 us per obstacle for the 2R
   and up to 40 us for the mesh links of the iiwa, as much as a whole tick.
   So each obstacle is measured only when its minimum could have changed.
@@ -70,7 +73,7 @@ class ContactMonitor:
     much as the query); :meth:`contacts` and :meth:`clearance` sum up.
     """
 
-    def __init__(self, client_id: int, arm, obstacles, plane: int, *, travel: np.ndarray):
+    def __init__(self, client_id: int, arm, obstacles, plane: int, *, travel: np.ndarray, only_obstacles: bool = False):
         self._cid = client_id
         self._arm = arm
         self._obstacles = tuple(obstacles)
@@ -82,6 +85,12 @@ class ContactMonitor:
         self._due = {ob: 0 for ob in self._obstacles}
         #: The next tick at which clearance is measured (the loop updates it).
         self.next_tick = 0 if self._obstacles else float("inf")
+        # Only obstacles can touch the arm (no floor in reach, no self-collision):
+        # contacts need reading only from the tick an obstacle can have been reached.
+        self._only_obstacles = bool(only_obstacles) and bool(self._obstacles)
+        self._touch = {ob: 0 for ob in self._obstacles}
+        #: The next tick at which contacts must be read (0: every tick).
+        self.next_contact = 0
 
     def measure_clearance(self, k: int) -> int:
         """Measure the obstacles that are due at tick ``k``; return the next tick any one is due."""
@@ -91,15 +100,19 @@ class ContactMonitor:
             if k < tick:
                 continue
             b = best[ob]
-            points = closest(body, ob, min(b + NEAR_CLEARANCE, CLEARANCE_RANGE), physicsClientId=cid)
+            radius = min(b + NEAR_CLEARANCE, CLEARANCE_RANGE)
+            points = closest(body, ob, radius, physicsClientId=cid)
             if points:
                 d = min(p[8] for p in points)
                 if d < b:
                     best[ob], self.best_tick[ob], b = d, k, d
-                gap = d - b
             else:
-                gap = NEAR_CLEARANCE
-            due[ob] = max(k + 1, int(travel.searchsorted(travel[k] + gap)))
+                d = radius  # at least
+            due[ob] = max(k + 1, int(travel.searchsorted(travel[k] + d - b)))
+            if self._only_obstacles:
+                self._touch[ob] = max(k + 1, int(travel.searchsorted(travel[k] + d))) if d > 0.0 else k + 1
+        if self._only_obstacles:
+            self.next_contact = min(self._touch.values())
         return min(due.values())
 
     # ------------------------------------------------------------ summary

@@ -80,19 +80,22 @@ class KinematicRun:
         reset, detect, contacts = pybullet.resetJointStatesMultiDof, pybullet.performCollisionDetection, pybullet.getContactPoints
         monitor = self.monitor
         next_clearance = 0 if monitor is None else monitor.next_tick
+        next_contact = 0 if monitor is None else monitor.next_contact
         q, qd = self._q, self._qd
         for k in range(self.done, stop):
             reset(body, joints, [[v] for v in q[k]], [[v] for v in qd[k]], physicsClientId=cid)
             if monitor is not None:
                 # the servo loop's reading of contacts, on a posed instead of a stepped arm
-                detect(cid)
-                points = contacts(body, -1, -2, -2, cid)
-                if points:
-                    monitor.touched.append((k, points))
+                if k >= next_contact:
+                    detect(cid)
+                    points = contacts(body, -1, -2, -2, cid)
+                    if points:
+                        monitor.touched.append((k, points))
                 if k >= next_clearance:
                     next_clearance = monitor.measure_clearance(k)
+                    next_contact = monitor.next_contact
         if monitor is not None:
-            monitor.next_tick = next_clearance
+            monitor.next_tick, monitor.next_contact = next_clearance, next_contact
         if self.torques:
             self._inverse_dynamics(self.done, stop)
         self.done = stop

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
-__all__ = ["Camera", "default_camera", "render", "record", "RENDERERS"]
+__all__ = ["Camera", "default_camera", "render", "record", "record_frames", "write_frames", "RENDERERS"]
 
 RENDERERS = ("tiny", "egl")
 
@@ -133,7 +133,9 @@ def _writer_options(path: Path, fps: float) -> dict:
     raise ValueError(f"record writes .gif (or a video such as .mp4 where a writer is installed), got {path.name!r}")
 
 
-def _write_frames(path: Path, frames: list[np.ndarray], fps: float) -> None:
+def write_frames(path, frames: list[np.ndarray], fps: float) -> None:
+    """Write RGB frames ``(H, W, 3)`` as a GIF (or MP4 when a writer is installed) at ``fps``."""
+    path = Path(path)
     try:
         import imageio.v3 as iio
     except ImportError as exc:
@@ -172,6 +174,28 @@ def record(
     started = time.perf_counter()
     path = Path(path)
     _writer_options(path, _fps(fps))  # a bad suffix fails before the run
+    log, frames, frame_rate = record_frames(
+        sim, program, fps=fps, width=width, height=height, camera=camera, renderer=renderer, control=control, show_path=show_path, started=started
+    )
+    write_frames(path, frames, frame_rate)
+    return log
+
+
+def record_frames(
+    sim,
+    program,
+    *,
+    fps: float = 20.0,
+    width: int = 320,
+    height: int = 240,
+    camera=None,
+    renderer: str = "tiny",
+    control: str | None = None,
+    show_path: bool = True,
+    started: float | None = None,
+):
+    """:func:`record` without the file: ``(log, frames, frames per second)``, to join several runs in one GIF."""
+    started = time.perf_counter() if started is None else started
     w, h = _size(width, height)
     cam = _camera(sim, camera)
     prepared = sim.prepare(program, control=control)
@@ -189,8 +213,7 @@ def record(
             frame = _draw_polyline(frame, project(np.array(trail), cam, w, h), _TRAIL_COLOR, 2)
         frames.append(frame)
     log = sim.finish(run, started)
-    _write_frames(path, frames, 1.0 / (every * sim.servo_dt))
-    return log
+    return log, frames, 1.0 / (every * sim.servo_dt)
 
 
 def _fps(fps) -> float:

@@ -378,7 +378,8 @@ class Simulator:
     def contact_monitor(self, samples) -> ContactMonitor:
         """A monitor for one run of ``samples`` on this simulator (its speed bound from their velocities)."""
         travel = travel_bound(samples.qd, self.arm.lever_arms, self.servo_dt)
-        return ContactMonitor(self._cid, self.arm, self._obstacles, self.plane, travel=travel)
+        only_obstacles = not (self.arm.can_touch_floor or (self.self_collision and self.arm.can_self_collide))
+        return ContactMonitor(self._cid, self.arm, self._obstacles, self.plane, travel=travel, only_obstacles=only_obstacles)
 
     def _contact_possible(self) -> bool:
         """Whether anything can touch the arm: only then are contacts read every tick (about 1 us each)."""
