@@ -140,11 +140,30 @@ def test_analytic_clearance_matches_pybullet():
         a, b = analytic.step(action)[4], bullet.step(action)[4]
         assert a["collision"] == b["collision"]
         np.testing.assert_array_equal(a["clearances"] < 0, b["clearances"] < 0)
-        # distances agree where the monitor measures every tick; penetration depths are each model's own
-        near = (a["clearances"] < 0.09) & (a["clearances"] >= 0)
-        np.testing.assert_allclose(a["clearances"][near], b["clearances"][near], atol=1e-3)
+        # distances agree wherever the bodies stay apart; penetration depths are each model's own
+        apart = (a["clearances"] >= 0) & np.isfinite(a["clearances"]) & (a["clearances"] < 2.0)
+        np.testing.assert_allclose(a["clearances"][apart], b["clearances"][apart], atol=1e-3)
     analytic.close()
     bullet.close()
+
+
+def test_physics_env_clearance_from_geometry_matches_the_simulators_queries():
+    # with physics the 2R env skips PyBullet's distance queries and measures the clearance on the
+    # measured joints exactly; the simulator's own (queried) clearance of the same run must agree
+    env = gym.make("RoboTraj/ViaPoint2R-v0", return_log=True).unwrapped
+    compared = 0
+    for seed in range(8):
+        env.reset(seed=seed)
+        action = env._scenario.witness if env._scenario.witness is not None else env.straight_action()
+        info = env.step(action)[4]
+        queried = env._world.sim.execute(env.plan(action, env._scenario.start, env._scenario.goal)[0])
+        assert info["log"].contacts == queried.contacts
+        for slot, body in enumerate(env._world.obstacle_ids()):
+            if queried.clearance[body] >= 0:
+                assert info["clearances"][slot] == pytest.approx(min(queried.clearance[body], 2.0), abs=1e-3)
+                compared += 1
+    assert compared >= 8
+    env.close()
 
 
 def test_link_clearance_is_the_box_distance():

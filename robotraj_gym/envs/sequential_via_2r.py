@@ -16,7 +16,15 @@ from ._planar_task import OBSTACLE_RADII
 from ._via_actions import ViaFrame, duration_scale
 from ._via_task import VIA_REWARD_WEIGHTS
 from ._world import SimWorld
-from .via_point_2r import COLLISION_CHECKS, ViaPoint2REnv, new_planar_scenario, planar_arm, planar_observation, planar_observation_space
+from .via_point_2r import (
+    COLLISION_CHECKS,
+    ViaPoint2REnv,
+    new_planar_scenario,
+    planar_arm,
+    planar_observation,
+    planar_observation_space,
+    with_planar_clearance,
+)
 
 __all__ = ["SequentialVia2REnv", "SEQUENTIAL_REWARD_WEIGHTS"]
 
@@ -258,8 +266,12 @@ class SequentialVia2REnv(gym.Env):
         from ..sim.kinematic import execute_kinematic
 
         sim = self._world.sim
-        log = sim.execute(segment, reset=first) if self.physics else execute_kinematic(sim, segment)
-        return log, self._world.obstacle_ids()
+        keys = self._world.obstacle_ids()
+        if not self.physics:
+            return execute_kinematic(sim, segment), keys
+        log = sim.execute(segment, reset=first, clearance=False)  # clearance exactly from the geometry, as ViaPoint2R
+        s = self._scenario
+        return with_planar_clearance(log, keys, s.extra["centers"], s.extra["radii"], self.robot), keys
 
     # ---------------------------------------------------------------- render
     def render(self):

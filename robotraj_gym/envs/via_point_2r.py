@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from types import MappingProxyType
 
 import gymnasium as gym
 import numpy as np
@@ -12,7 +13,7 @@ from ..chapter import EXAMPLE_7_1_ARM
 from ..planning import SERVO_PERIOD
 from ..robots import Planar2R
 from ._common import CLEARANCE_CAP
-from ._planar import analytic_log
+from ._planar import analytic_log, clearance_along
 from ._planar_task import MAX_DRAWS, OBSTACLE_RADII, PlanarTask
 from ._via_task import Scenario, ViaPointTask
 from ._world import SimWorld
@@ -224,8 +225,12 @@ class ViaPoint2REnv(ViaPointTask):
         from ..sim.kinematic import execute_kinematic
 
         sim = self._world.sim
-        log = sim.execute(trajectory) if self.physics else execute_kinematic(sim, trajectory)
-        return log, self._world.obstacle_ids(), frozenset()
+        keys = self._world.obstacle_ids()
+        if not self.physics:
+            return execute_kinematic(sim, trajectory), keys, frozenset()
+        log = sim.execute(trajectory, clearance=False)  # contacts from the physics, clearance exactly from the geometry
+        s = self._scenario
+        return with_planar_clearance(log, keys, s.extra["centers"], s.extra["radii"], self.robot), keys, frozenset()
 
     def analytic_run(self, trajectory):
         """The ideal-tracking :class:`~robotraj_gym.sim.ExecutionLog` of ``trajectory``, checked analytically."""
@@ -235,6 +240,23 @@ class ViaPoint2REnv(ViaPointTask):
         samples = setpoints(trajectory, SERVO_PERIOD, 2)
         s = self._scenario
         return analytic_log(samples, s.extra["centers"], s.extra["radii"], self.robot, servo_dt=SERVO_PERIOD, wall_started=started)
+
+
+def with_planar_clearance(log, keys, centers, radii, robot):
+    """``log`` with its clearance per obstacle body computed from the measured joints (exact for the 2R's circles).
+
+    The simulator then needs no distance queries: they cost about a tenth
+    of a physics run near obstacles, and the box-circle distance of
+    :mod:`._planar` is what PyBullet reports for these bodies to within
+    0.5 mm while they are apart (tick 0, the start, is checked as well).
+    """
+    import dataclasses
+
+    per_tick = clearance_along(log.q, centers, radii, robot.l1, robot.l2)  # (N, M)
+    worst = per_tick.argmin(axis=0)
+    clearance = {k: float(per_tick[worst[i], i]) for i, k in enumerate(keys)}
+    when = {k: float(log.t[worst[i]]) for i, k in enumerate(keys)}
+    return dataclasses.replace(log, clearance=MappingProxyType(clearance), clearance_time=MappingProxyType(when))
 
 
 # --------------------------------------------------------------- scenarios

@@ -73,7 +73,7 @@ class ContactMonitor:
     much as the query); :meth:`contacts` and :meth:`clearance` sum up.
     """
 
-    def __init__(self, client_id: int, arm, obstacles, plane: int, *, travel: np.ndarray, only_obstacles: bool = False):
+    def __init__(self, client_id: int, arm, obstacles, plane: int, *, travel: np.ndarray, only_obstacles: bool = False, clearance: bool = True):
         self._cid = client_id
         self._arm = arm
         self._obstacles = tuple(obstacles)
@@ -83,11 +83,13 @@ class ContactMonitor:
         self.best_tick = {ob: 0 for ob in self._obstacles}
         self._travel = np.asarray(travel, dtype=float)  # travel_bound of the run
         self._due = {ob: 0 for ob in self._obstacles}
-        #: The next tick at which clearance is measured (the loop updates it).
-        self.next_tick = 0 if self._obstacles else float("inf")
+        #: The next tick at which clearance is measured (the loop updates it; never without ``clearance``).
+        self.measures_clearance = bool(clearance)
+        self.next_tick = 0 if self._obstacles and clearance else float("inf")
         # Only obstacles can touch the arm (no floor in reach, no self-collision):
-        # contacts need reading only from the tick an obstacle can have been reached.
-        self._only_obstacles = bool(only_obstacles) and bool(self._obstacles)
+        # contacts need reading only from the tick an obstacle can have been
+        # reached, which only the clearance queries can tell.
+        self._only_obstacles = bool(only_obstacles) and bool(self._obstacles) and self.measures_clearance
         self._touch = {ob: 0 for ob in self._obstacles}
         #: The next tick at which contacts must be read (0: every tick).
         self.next_contact = 0
@@ -159,7 +161,9 @@ class ContactMonitor:
         return tuple(sorted(found, key=lambda c: (c.t_first, c.kind, c.body, c.link, c.other_link)))
 
     def clearance(self, t) -> tuple[MappingProxyType, MappingProxyType]:
-        """Obstacle id -> smallest distance, and obstacle id -> when (call after :meth:`contacts`)."""
+        """Obstacle id -> smallest distance, and obstacle id -> when (call after :meth:`contacts`); empty without ``clearance``."""
+        if not self.measures_clearance:
+            return MappingProxyType({}), MappingProxyType({})
         distance = {ob: float(d) for ob, d in self.best.items()}
         when = {ob: float(t[self.best_tick[ob]]) for ob in self._obstacles}
         return MappingProxyType(distance), MappingProxyType(when)

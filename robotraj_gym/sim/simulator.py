@@ -325,7 +325,7 @@ class Simulator:
         return self.arm.tool_position()
 
     # --------------------------------------------------------------- execute
-    def execute(self, program, *, control: str | None = None, reset: bool = True) -> ExecutionLog:
+    def execute(self, program, *, control: str | None = None, reset: bool = True, clearance: bool = True) -> ExecutionLog:
         """Run ``program`` through the servo loop of chapter section 7.5.
 
         ``program`` is a :class:`~robotraj_gym.planning.Trajectory`, a list
@@ -339,7 +339,12 @@ class Simulator:
         At every tick the setpoint for the coming servo period goes to the
         motors (``control``, default the simulator's), the physics advances
         one period, and the joint state is read; contacts and clearance are
-        watched as :mod:`robotraj_gym.sim._monitor` describes.
+        watched as :mod:`robotraj_gym.sim._monitor` describes. With
+        ``clearance=False`` no distance is queried (``log.clearance`` stays
+        empty, contacts are read every tick): for callers that know their
+        geometry better, such as the 2R envs, which compute the clearance
+        exactly from the measured joints; it saves about a tenth of a
+        physics run near obstacles.
 
         Raises ``ValueError`` (before anything in the simulation changes) for
         a joint count that does not match the robot or non-finite setpoints.
@@ -350,7 +355,7 @@ class Simulator:
             self.reset(prepared.samples.q[0])
         if self.mode == "gui":
             self._draw_path(prepared.samples.q)
-        run = self.start(prepared)
+        run = self.start(prepared, clearance=clearance)
         self._advance(run, prepared.samples.t)
         return self.finish(run, started)
 
@@ -361,9 +366,9 @@ class Simulator:
         commands = commands_for(control, samples, self.servo_dt, self.physics_substeps, self.gains)
         return Prepared(samples, commands, control)
 
-    def start(self, prepared: "Prepared") -> ServoRun:
+    def start(self, prepared: "Prepared", *, clearance: bool = True) -> ServoRun:
         """A run of a prepared program from the current state, not yet advanced (for :func:`record`)."""
-        monitor = self.contact_monitor(prepared.samples) if self._contact_possible() else None
+        monitor = self.contact_monitor(prepared.samples, clearance=clearance) if self._contact_possible() else None
         return ServoRun(
             self._cid,
             self.arm,
@@ -375,11 +380,13 @@ class Simulator:
             monitor=monitor,
         )
 
-    def contact_monitor(self, samples) -> ContactMonitor:
+    def contact_monitor(self, samples, *, clearance: bool = True) -> ContactMonitor:
         """A monitor for one run of ``samples`` on this simulator (its speed bound from their velocities)."""
         travel = travel_bound(samples.qd, self.arm.lever_arms, self.servo_dt)
         only_obstacles = not (self.arm.can_touch_floor or (self.self_collision and self.arm.can_self_collide))
-        return ContactMonitor(self._cid, self.arm, self._obstacles, self.plane, travel=travel, only_obstacles=only_obstacles)
+        return ContactMonitor(
+            self._cid, self.arm, self._obstacles, self.plane, travel=travel, only_obstacles=only_obstacles, clearance=clearance
+        )
 
     def _contact_possible(self) -> bool:
         """Whether anything can touch the arm: only then are contacts read every tick (about 1 us each)."""
