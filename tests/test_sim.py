@@ -367,3 +367,19 @@ def test_realtime_pacing_follows_the_wall_clock():
     with Simulator("planar2r", realtime=True) as sim:
         log = sim.execute(lspb([0.0, 0.5], [0.2, 0.6], tf=0.2, acc=40.0))
     assert log.wall_time >= 0.19
+
+
+def test_execution_logs_pickle_with_their_clearance(planar):
+    import pickle
+
+    ball = planar.add_sphere([0.0, 1.5, 0.1], 0.1)
+    try:
+        log = planar.execute(lspb([0.0, rad(120.0)], [math.pi, rad(120.0)], tf=3.0, acc=2.0))
+    finally:
+        planar.remove_obstacle(ball)
+    back = pickle.loads(pickle.dumps(log))
+    assert dict(back.clearance) == dict(log.clearance) and back.contacts == log.contacts
+    np.testing.assert_array_equal(back.q, log.q)
+    assert not back.q.flags.writeable
+    with pytest.raises(TypeError):
+        back.clearance[ball] = 0.0  # still read-only

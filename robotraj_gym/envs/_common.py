@@ -9,7 +9,6 @@ the reward and ``info`` are computed from.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -28,7 +27,6 @@ __all__ = [
     "Outcome",
     "outcome_from_log",
     "CLEARANCE_CAP",
-    "shareable_log",
 ]
 
 PLANNERS = ("lspb_via", "cubic_via", "quintic_via")
@@ -139,11 +137,6 @@ def via_error(trajectory, vias: np.ndarray) -> float:
         return float(known)
     times = np.asarray(trajectory.facts["via_times"])[1:-1]
     return float(np.abs(trajectory.position(times) - vias).max())
-
-
-def shareable_log(log):
-    """The log with plain-dict clearance mappings, so ``info["log"]`` pickles (subprocess vector envs send infos)."""
-    return dataclasses.replace(log, clearance=dict(log.clearance), clearance_time=dict(log.clearance_time))
 
 
 def pad_slots(values: np.ndarray, size: int, fill: float = math.inf) -> np.ndarray:

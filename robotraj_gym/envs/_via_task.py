@@ -15,7 +15,7 @@ from types import MappingProxyType
 import gymnasium as gym
 import numpy as np
 
-from ._common import PLANNERS, check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, plan_through, shareable_log, try_plan, via_error
+from ._common import PLANNERS, check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, plan_through, try_plan, via_error
 from ._via_actions import DURATION_RANGE, ViaFrame, duration_scale
 
 __all__ = ["ViaPointTask", "Scenario", "VIA_REWARD_WEIGHTS"]
@@ -157,7 +157,7 @@ class ViaPointTask(gym.Env):
                 outcome = outcome_from_log(log, keys, acc_ref=self.acc, grounded_links=grounded)
                 info.update(self._outcome_info(outcome, trajectory, vias))
                 if self.return_log:
-                    info["log"] = shareable_log(log)
+                    info["log"] = log
                 self._last_path = log.q
         terms = self._reward_terms(info, outcome)
         info["reward_terms"] = terms

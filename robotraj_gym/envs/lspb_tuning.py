@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..robots import ARMS
-from ._common import check_action, merge_weights, shareable_log, try_plan
+from ._common import check_action, merge_weights, try_plan
 from ._world import SimWorld
 
 __all__ = ["LSPBTuningEnv", "LSPB_REWARD_WEIGHTS", "DEFAULT_ACCELERATION_LIMITS"]
@@ -254,7 +254,7 @@ class LSPBTuningEnv(gym.Env):
             joint_limit_violation=limits,
         )
         if self.return_log:
-            info["log"] = shareable_log(log)
+            info["log"] = log
         w = self.weights
         return {
             "success": w["success"] * float(success),

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..planning import SERVO_PERIOD, Trajectory, cubic_via, quintic_via
 from ..sim import setpoints
-from ._common import check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, polynomial_durations, shareable_log, try_plan
+from ._common import check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, polynomial_durations, try_plan
 from ._planar import analytic_log
 from ._planar_task import OBSTACLE_RADII
 from ._via_actions import ViaFrame, duration_scale
@@ -243,7 +243,7 @@ class SequentialVia2REnv(gym.Env):
             via=via,
         )
         if self.return_log:
-            info["log"] = shareable_log(log)
+            info["log"] = log
         self._last_path = log.q
         return self._finish(info, terms, terminated=bool(final or outcome.collided))
 

@@ -46,11 +46,12 @@ class TrainConfig:
     eval_episodes: int = 50
     hyperparams: dict[str, Any] = field(default_factory=dict)
     progress_bar: bool = True
+    torch_threads: int = 1  # small MLPs train fastest on one thread; the env workers need the other cores
 
     def __post_init__(self):
         if self.algo not in ALGORITHMS:
             raise ValueError(f"algo must be one of {ALGORITHMS}, got {self.algo!r}")
-        for name in ("timesteps", "n_envs", "eval_every", "eval_episodes"):
+        for name in ("timesteps", "n_envs", "eval_every", "eval_episodes", "torch_threads"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
         if not isinstance(self.env_kwargs, dict):

@@ -149,12 +149,17 @@ def train(config: TrainConfig) -> TrainResult:
     rows: list = []
     curve_csv, curve_png = out / "curve.csv", out / "curve.png"
     started = time.perf_counter()
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(config.torch_threads)
     try:
         model = _algorithm(config.algo)("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tensorboard, **hyper)
         progress = config.progress_bar and importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")
         model.learn(total_timesteps=config.timesteps, callback=_curve_callback(config, rows, curve_csv), progress_bar=bool(progress))
     finally:
         venv.close()
+        torch.set_num_threads(threads)
     wall = time.perf_counter() - started
     model_path = out / "model.zip"
     model.save(model_path)

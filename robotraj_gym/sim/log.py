@@ -145,9 +145,29 @@ class ExecutionLog:
     wall_time: float = 0.0
 
     def __post_init__(self):
+        self._freeze_arrays()
+
+    def _freeze_arrays(self) -> None:
         arrays = ("t", "q_des", "qd_des", "qdd_des", "q", "qd", "torque", "effort_limits", "joint_limits", "velocity_limits")
         for name in arrays:
             getattr(self, name).setflags(write=False)
+
+    # Mapping proxies do not pickle: a log travels (subprocess vector envs,
+    # multiprocessing) with plain dicts and comes back read-only as before.
+    _MAPPINGS = ("clearance", "clearance_time")
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        for name in self._MAPPINGS:
+            state[name] = dict(state[name])
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        for name in self._MAPPINGS:
+            state[name] = MappingProxyType(dict(state[name]))
+        self.__dict__.update(state)
+        self._freeze_arrays()
 
     @functools.cached_property
     def limit_violations(self) -> tuple[LimitViolation, ...]:
