@@ -126,3 +126,25 @@ def test_cli_demo_agent_needs_a_model(tmp_path, capsys):
     assert "--model" in capsys.readouterr().err
     assert main(["demo", "agent", "--model", str(tmp_path / "missing.zip")]) == 2
     assert main(["demo", "example-7.1", "--model", "x.zip"]) == 2
+
+
+def test_lspb_tuning_baselines_are_the_limits_and_a_gentler_rule():
+    import gymnasium as gym
+
+    from robotraj_gym.rl.baselines import heuristic_action
+
+    env = gym.make("RoboTraj/LSPBTuning-v0", physics=False).unwrapped
+    saturation = {"straight": [], "heuristic": []}
+    for seed in range(6):
+        env.reset(seed=seed)
+        acc, stretch = env.decode(env.straight_action())
+        np.testing.assert_allclose(acc, env.acc_limit, rtol=1e-6)
+        assert stretch == pytest.approx(1.0, abs=1e-6)
+        for name, action in (("straight", env.straight_action()), ("heuristic", heuristic_action(env))):
+            info = env.step(action)[4]
+            assert not info["infeasible"], info["message"]
+            saturation[name].append(info["saturation"])
+        gentle, _ = env.decode(heuristic_action(env))
+        np.testing.assert_allclose(gentle, 0.5 * env.acc_limit, rtol=1e-5)
+    assert np.mean(saturation["heuristic"]) < np.mean(saturation["straight"])
+    env.close()

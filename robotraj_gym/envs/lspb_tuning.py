@@ -184,6 +184,29 @@ class LSPBTuningEnv(gym.Env):
         obs = np.concatenate([self._points.reshape(-1), [self.minimum_duration]]).astype(np.float32)
         return np.clip(obs, self.observation_space.low, self.observation_space.high)
 
+    # ------------------------------------------------------- reference actions
+    def encode(self, acc: np.ndarray, stretch: float) -> np.ndarray:
+        """The action (float32) asking for blend accelerations ``acc`` and a duration ``stretch`` x T_min."""
+        unit = np.append((np.asarray(acc, dtype=float) / self.acc_limit - _MIN_FRACTION) / (1.0 - _MIN_FRACTION), (stretch - 1.0) / (_MAX_STRETCH - 1.0))
+        return np.clip(2.0 * unit - 1.0, -1.0, 1.0).astype(np.float32)
+
+    def straight_action(self) -> np.ndarray:
+        """The plan at the limits: full acceleration, minimum time (the baselines' ``straight``).
+
+        What a planner that trusts the manufacturer's limits and ignores the
+        motors' torque does.
+        """
+        return self.encode(self.acc_limit, 1.0)
+
+    def heuristic_action(self) -> np.ndarray:
+        """The baselines' ``heuristic`` for this env: half the acceleration limit, and 10% more than the time it needs."""
+        if self._points is None:
+            raise RuntimeError("call reset() before asking for an action")
+        acc = 0.5 * self.acc_limit
+        needed, _ = try_plan(lambda: _lspb_via(self._points, v_max=self.v_max, acc=acc))
+        stretch = 1.1 * needed.duration / self.minimum_duration if needed is not None else _MAX_STRETCH
+        return self.encode(acc, min(max(stretch, 1.0), _MAX_STRETCH))
+
     # ------------------------------------------------------------------ step
     def decode(self, action: np.ndarray) -> tuple[np.ndarray, float]:
         """Accelerations (rad/s^2, per joint) and the duration stretch of a checked action."""

@@ -1,7 +1,9 @@
 """Baselines a learned policy must beat.
 
 * ``straight``: the via points evenly on the straight joint-space line from
-  start to goal: what a planner does that ignores the obstacles.
+  start to goal: what a planner does that ignores the obstacles
+  (``LSPBTuning-v0``: the plan at the limits, full acceleration and minimum
+  time, which ignores the motors' torque).
 * ``random``: uniform actions in the action Box.
 * ``heuristic``: a geometric rule, see :func:`heuristic_action`.
 """
@@ -30,9 +32,14 @@ def heuristic_action(env) -> np.ndarray:
     obstacle by the exact link-circle distance, or else the shift with the
     most clearance. It looks only at the straight polyline through the
     points, not at the planned trajectory, which blends past the vias (so
-    it can still fail where the blends cut a corner). Envs without planar
-    geometry (the 7-DOF arms, LSPB tuning) get the straight action.
+    it can still fail where the blends cut a corner). The 7-DOF arm envs
+    have no such geometry and get the straight action; an env with a
+    ``heuristic_action`` method of its own (``LSPBTuning-v0``: half the
+    acceleration limit, 10% more than the time that needs) uses it.
     """
+    own = getattr(env, "heuristic_action", None)
+    if callable(own):  # an env with a rule of its own (LSPBTuning)
+        return own()
     task, scenario = getattr(env, "task", None), getattr(env, "_scenario", None)
     if task is None or scenario is None or not hasattr(task, "polyline_clearance"):
         return env.straight_action()
