@@ -36,10 +36,10 @@ __all__ = [
 
 
 def evaluate_model(path, *, episodes: int = 100, seed: int = 0, env_id: str | None = None, env_kwargs: dict | None = None) -> Evaluation:
-    """Evaluate a saved model on ``episodes`` held-out seeds (env and kwargs from its config by default)."""
+    """Evaluate a saved model on ``episodes`` held-out seeds (env and kwargs from its config; ``env_kwargs`` override them)."""
     model, config = load_model(path)
     env_id = env_id or (config.env_id if config else "RoboTraj/ViaPoint2R-v0")
-    kwargs = env_kwargs if env_kwargs is not None else (config.make_kwargs() if config else {})
+    kwargs = {**(config.make_kwargs() if config else {}), **(env_kwargs or {})}  # given kwargs override the training's
     factory = make_env_factory(env_id, kwargs)
     return summarise(f"learned ({config.algo if config else 'model'})", env_id, run_episodes(factory, model_policy(model), held_out_seeds(seed, episodes)))
 

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The training runs behind the README's results table (a benchmark, not a test: about 30 minutes on 2 cores).
+#
+#   bash benchmarks/train_results.sh [RUNS_DIR]     (default runs/)
+#
+# Trains one agent per env with the tuned defaults, evaluates it and the three
+# baselines on the same 100 held-out seeds (robotraj evaluate --seed 0), and
+# prints the markdown table the README carries. Every line below is also the
+# command that reproduces one row on its own.
+set -euo pipefail
+RUNS=${1:-runs}
+mkdir -p "$RUNS"
+KIN='{"physics": false}'
+
+train_and_evaluate() {  # env id, run name, timesteps, extra train args...
+    local env=$1 name=$2 steps=$3
+    shift 3
+    robotraj train --env "$env" --timesteps "$steps" --seed 0 --n-envs 2 --no-physics --out "$RUNS/$name" --no-progress "$@"
+    robotraj evaluate --model "$RUNS/$name/model.zip" --episodes 100 --seed 0 --json "$RUNS/$name/eval-kinematic.json"
+    robotraj evaluate --model "$RUNS/$name/model.zip" --episodes 100 --seed 0 --env-kwargs '{"physics": true}' --json "$RUNS/$name/eval-physics.json"
+    for baseline in straight random heuristic; do
+        robotraj evaluate --baseline "$baseline" --env "$env" --episodes 100 --seed 0 --env-kwargs "$KIN" --json "$RUNS/$name/baseline-$baseline.json"
+    done
+}
+
+train_and_evaluate RoboTraj/ViaPoint2R-v0 viapoint2r 30000
+train_and_evaluate RoboTraj/ViaPointArm-v0 viapointarm 20000
+train_and_evaluate RoboTraj/LSPBTuning-v0 lspbtuning 20000
+
+python "$(dirname "$0")/results_table.py" "$RUNS"
