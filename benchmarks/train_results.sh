@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The training runs behind the README's results table (a benchmark, not a test: about 30 minutes on 2 cores).
+# The training runs behind the README's results table (a benchmark, not a test: about 45 minutes on 2 cores).
 #
 #   bash benchmarks/train_results.sh [RUNS_DIR]     (default runs/)
 #
@@ -15,7 +15,7 @@ KIN='{"physics": false}'
 train_and_evaluate() {  # env id, run name, timesteps, extra train args...
     local env=$1 name=$2 steps=$3
     shift 3
-    robotraj train --env "$env" --timesteps "$steps" --seed 0 --n-envs 2 --no-physics --out "$RUNS/$name" --no-progress "$@"
+    robotraj train --env "$env" --timesteps "$steps" --seed 0 --no-physics --out "$RUNS/$name" --eval-every 10000 --eval-episodes 100 --no-progress "$@"
     robotraj evaluate --model "$RUNS/$name/model.zip" --episodes 100 --seed 0 --json "$RUNS/$name/eval-kinematic.json"
     robotraj evaluate --model "$RUNS/$name/model.zip" --episodes 100 --seed 0 --env-kwargs '{"physics": true}' --json "$RUNS/$name/eval-physics.json"
     for baseline in straight random heuristic; do
@@ -23,8 +23,9 @@ train_and_evaluate() {  # env id, run name, timesteps, extra train args...
     done
 }
 
-train_and_evaluate RoboTraj/ViaPoint2R-v0 viapoint2r 30000
-train_and_evaluate RoboTraj/ViaPointArm-v0 viapointarm 20000
-train_and_evaluate RoboTraj/LSPBTuning-v0 lspbtuning 20000
+train_and_evaluate RoboTraj/ViaPoint2R-v0 viapoint2r 60000 --algo sac
+train_and_evaluate RoboTraj/ViaPoint2R-v0 viapoint2r-ppo 100000 --algo ppo
+train_and_evaluate RoboTraj/ViaPointArm-v0 viapointarm 20000 --algo sac
+train_and_evaluate RoboTraj/LSPBTuning-v0 lspbtuning 20000 --algo sac
 
 python "$(dirname "$0")/results_table.py" "$RUNS"

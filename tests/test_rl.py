@@ -36,7 +36,8 @@ def test_held_out_seeds_are_disjoint_from_training_and_curve_seeds():
 def test_hyperparameters_come_from_the_file_and_can_be_overridden():
     ppo = default_hyperparams("ppo", ENV)
     assert ppo["gamma"] == 0.0 and "n_steps" in ppo
-    config = TrainConfig(hyperparams={"n_steps": 64})
+    assert TrainConfig().algo == "sac" and "learning_starts" in default_hyperparams("sac", ENV)
+    config = TrainConfig(algo="ppo", hyperparams={"n_steps": 64})
     assert config.resolved_hyperparams()["n_steps"] == 64
     with pytest.raises(ValueError, match="algo"):
         TrainConfig(algo="dqn")
@@ -49,6 +50,7 @@ def smoke_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     config = TrainConfig(
         env_id=ENV,
+        algo="ppo",
         timesteps=2_000,
         n_envs=2,
         seed=3,
@@ -148,3 +150,21 @@ def test_lspb_tuning_baselines_are_the_limits_and_a_gentler_rule():
         np.testing.assert_allclose(gentle, 0.5 * env.acc_limit, rtol=1e-5)
     assert np.mean(saturation["heuristic"]) < np.mean(saturation["straight"])
     env.close()
+
+
+def test_sac_the_default_algorithm_trains_and_reloads(tmp_path):
+    config = TrainConfig(
+        env_id=ENV,
+        timesteps=1_200,
+        out=str(tmp_path / "sac"),
+        physics=False,
+        eval_every=1_200,
+        eval_episodes=4,
+        hyperparams={"learning_starts": 400, "batch_size": 64},
+        progress_bar=False,
+    )
+    assert config.algo == "sac" and config.n_envs == 1
+    result = train(config)
+    assert result.model_path.exists() and json.loads(result.config_path.read_text())["algo"] == "sac"
+    first = evaluate_model(result.model_path, episodes=3, seed=4)
+    assert first.to_json() == evaluate_model(result.model_path, episodes=3, seed=4).to_json()

@@ -35,11 +35,11 @@ def default_hyperparams(algo: str, env_id: str | None = None) -> dict[str, Any]:
 @dataclass
 class TrainConfig:
     env_id: str = "RoboTraj/ViaPoint2R-v0"
-    algo: str = "ppo"
-    timesteps: int = 100_000
+    algo: str = "sac"  # the tuned default (hyperparams.json says why)
+    timesteps: int = 60_000
     seed: int = 0
-    n_envs: int = 4
-    out: str = "runs/viapoint2r-ppo"
+    n_envs: int = 1
+    out: str = "runs/viapoint2r"
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     physics: bool | None = None  # None: the env's default
     eval_every: int = 5_000
