@@ -90,6 +90,10 @@ class SimWorld:
         return [body for _, body in self._bodies]
 
     def _apply(self, obstacles) -> None:
+        with self._sim.obstacle_changes():  # one save of PyBullet's state for the whole episode's changes
+            self._apply_each(obstacles)
+
+    def _apply_each(self, obstacles) -> None:
         sim = self._sim
         spare = list(self._bodies)
         placed: list[tuple[tuple, int] | None] = [None] * len(obstacles)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -246,17 +247,37 @@ class Simulator:
 
         ``restoreState`` needs the same bodies as ``saveState`` saw, so every
         change of the obstacles re-saves the rest state (arm at home, at
-        rest). The arm's current state is put back afterwards.
+        rest). The arm's current state is put back afterwards. Inside
+        :meth:`obstacle_changes` the save happens once, at the end.
         """
+        if getattr(self, "_changing", False):
+            return change()
+        with self.obstacle_changes():
+            return change()
+
+    @contextlib.contextmanager
+    def obstacle_changes(self):
+        """Group obstacle changes (add, move, remove) so the rest state is saved once for all of them.
+
+        Each change on its own re-saves PyBullet's state, about 2.6 ms with
+        the iiwa loaded; an env that replaces several obstacles per episode
+        pays that once inside this block.
+        """
+        if getattr(self, "_changing", False):
+            yield
+            return
         c = self.client
         states = c.getJointStates(self.arm.body, self.arm.joints)
         c.restoreState(self._state)
-        result = change()
-        old, self._state = self._state, c.saveState()
-        c.removeState(old)
-        for index, s in zip(self.arm.joints, states):
-            c.resetJointState(self.arm.body, index, s[0], s[1])
-        return result
+        self._changing = True
+        try:
+            yield
+        finally:
+            self._changing = False
+            old, self._state = self._state, c.saveState()
+            c.removeState(old)
+            for index, s in zip(self.arm.joints, states):
+                c.resetJointState(self.arm.body, index, s[0], s[1])
 
     def _add_static(self, kind: str, shape_args: dict, position, orientation, color) -> int:
         position = _vector(position, 3, "position").tolist()
