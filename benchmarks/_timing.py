@@ -72,7 +72,7 @@ def markdown_table(rows: list[Row]) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r.case} | {_us(r.ours)} | {r.peer_name} | {_us(r.peer)} | {r.ratio:.1f}x | "
+            f"| {r.case} | {_us(r.ours)} | {r.peer_name} | {_us(r.peer)} | {r.ratio:.{2 if r.ratio < 10 else 1}f}x | "
             f">= {r.target:g}x | {'yes' if r.ok else 'NO'} |"
         )
     return "\n".join(lines)

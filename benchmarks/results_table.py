@@ -1,6 +1,9 @@
 """Print the README's results table from the JSON files benchmarks/train_results.sh writes.
 
-    python benchmarks/results_table.py [RUNS_DIR]
+    python benchmarks/results_table.py [RUNS_DIR] [--plot PNG]
+
+``--plot`` also draws the ViaPoint2R learning curves (success on the held-out
+curve seeds against environment steps) beside the baselines' success.
 """
 
 from __future__ import annotations
@@ -46,5 +49,51 @@ def table(runs: Path) -> str:
     return "\n".join(lines)
 
 
+def plot(runs: Path, png: Path, env_id: str = "RoboTraj/ViaPoint2R-v0") -> None:
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.5, 4.2), layout="constrained")
+    ax = fig.subplots()
+    baselines = {}
+    for run in sorted(p for p in runs.iterdir() if (p / "config.json").exists()):
+        config = json.loads((run / "config.json").read_text())
+        if config["env_id"] != env_id or not (run / "curve.csv").exists():
+            continue
+        rows = list(csv.DictReader((run / "curve.csv").open()))
+        steps = [0] + [int(r["timesteps"]) for r in rows]
+        success = [float("nan")] + [100 * float(r["success_rate"]) for r in rows]
+        ax.plot(steps[1:], success[1:], "o-", label=f"{config['algo'].upper()} ({config['n_envs']} env, seed {config['seed']})")
+        for name in ("straight", "heuristic"):
+            path = run / f"baseline-{name}.json"
+            if path.exists():
+                baselines[name] = 100 * json.loads(path.read_text())["success"]["mean"]
+    for (name, value), style in zip(sorted(baselines.items()), ("--", ":")):
+        ax.axhline(value, color="0.4", linestyle=style, label=f"{name} baseline ({value:.0f}%, test seeds)")
+    ax.axhline(90, color="C3", linewidth=0.8, alpha=0.6)
+    ax.set_ylim(0, 100)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("success on 100 held-out episodes (%)")
+    ax.set_title(f"{env_id.split('/')[-1]}: learning curves (physics=False)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+
+
 if __name__ == "__main__":
-    print(table(Path(sys.argv[1] if len(sys.argv) > 1 else "runs")))
+    args = sys.argv[1:]
+    png = None
+    if "--plot" in args:
+        i = args.index("--plot")
+        png = Path(args[i + 1])
+        del args[i : i + 2]
+    runs = Path(args[0] if args else "runs")
+    print(table(runs))
+    if png is not None:
+        plot(runs, png)
+        print(f"wrote {png}")

@@ -18,14 +18,20 @@ train_and_evaluate() {  # env id, run name, timesteps, extra train args...
     robotraj train --env "$env" --timesteps "$steps" --seed 0 --no-physics --out "$RUNS/$name" --eval-every 10000 --eval-episodes 100 --no-progress "$@"
     robotraj evaluate --model "$RUNS/$name/model.zip" --episodes 100 --seed 0 --json "$RUNS/$name/eval-kinematic.json"
     robotraj evaluate --model "$RUNS/$name/model.zip" --episodes 100 --seed 0 --env-kwargs '{"physics": true}' --json "$RUNS/$name/eval-physics.json"
+}
+
+baselines() {  # env id, run name (the baselines' JSON goes beside that run's)
     for baseline in straight random heuristic; do
-        robotraj evaluate --baseline "$baseline" --env "$env" --episodes 100 --seed 0 --env-kwargs "$KIN" --json "$RUNS/$name/baseline-$baseline.json"
+        robotraj evaluate --baseline "$baseline" --env "$1" --episodes 100 --seed 0 --env-kwargs "$KIN" --json "$RUNS/$2/baseline-$baseline.json"
     done
 }
 
 train_and_evaluate RoboTraj/ViaPoint2R-v0 viapoint2r 60000 --algo sac
 train_and_evaluate RoboTraj/ViaPoint2R-v0 viapoint2r-ppo 100000 --algo ppo
-train_and_evaluate RoboTraj/ViaPointArm-v0 viapointarm 20000 --algo sac
+baselines RoboTraj/ViaPoint2R-v0 viapoint2r
+train_and_evaluate RoboTraj/ViaPointArm-v0 viapointarm 6000 --algo sac --eval-every 2000
+baselines RoboTraj/ViaPointArm-v0 viapointarm
 train_and_evaluate RoboTraj/LSPBTuning-v0 lspbtuning 20000 --algo sac
+baselines RoboTraj/LSPBTuning-v0 lspbtuning
 
-python "$(dirname "$0")/results_table.py" "$RUNS"
+python "$(dirname "$0")/results_table.py" "$RUNS" --plot docs/images/viapoint2r-learning.png

@@ -17,7 +17,7 @@ from robotraj_gym import rad
 from robotraj_gym.chapter import EXAMPLE_7_1
 from robotraj_gym.planning import Samples, Trajectory, cubic, lspb
 from robotraj_gym.robots import Planar2R
-from robotraj_gym.sim import ExecutionLog, Simulator
+from robotraj_gym.sim import CLEARANCE_EVERY, NEAR_CLEARANCE, ExecutionLog, Simulator
 
 TRACKING_RMS_BOUND = math.radians(0.05)
 TRACKING_MAX_BOUND = math.radians(0.1)
@@ -289,7 +289,7 @@ def test_the_scheduled_clearance_is_the_minimum_over_every_tick(robot):
     # its minimum must still be the one measured tick by tick.
     with Simulator(robot) as sim:
         if robot == "planar2r":
-            near = sim.add_sphere([0.0, 1.5, 0.1], 0.1)
+            near = sim.add_sphere([0.0, 1.25, 0.1], 0.1)  # about 5 cm from the path
             far = sim.add_sphere([-1.2, -1.2, 0.1], 0.15)
             program = lspb([0.0, rad(120.0)], [math.pi, rad(100.0)], tf=2.0, acc=4.0)
         else:
@@ -299,10 +299,15 @@ def test_the_scheduled_clearance_is_the_minimum_over_every_tick(robot):
             program = lspb(home, home + np.array([1.2, 0.5, 0.0, -0.6, 0.0, 0.5, 0.0]), tf=1.5, acc=6.0)
         log = sim.execute(program)
         for ob in (near, far):
-            exact = _every_tick_clearance(sim, log.q, ob)
-            assert log.clearance[ob] == pytest.approx(exact[1:].min(), abs=1e-6)  # tick 0 is the start, not run
+            exact = _every_tick_clearance(sim, log.q, ob)[1:]  # tick 0 is the start, not run
             tick = int(np.argmin(np.abs(log.t - log.clearance_time[ob])))
-            assert exact[tick] == pytest.approx(exact[1:].min(), abs=1e-6)
+            assert log.clearance[ob] == pytest.approx(exact[tick - 1], abs=1e-6)  # measured, at the tick it says
+            if exact.min() < NEAR_CLEARANCE:  # near: exact to the tick
+                assert log.clearance[ob] == pytest.approx(exact.min(), abs=1e-6)
+            else:  # far: sampled at least every CLEARANCE_EVERY ticks, so within that many ticks' motion
+                step = np.abs(np.diff(exact)).max()
+                assert exact.min() <= log.clearance[ob] <= exact.min() + CLEARANCE_EVERY * step
+        assert min(log.clearance.values()) < NEAR_CLEARANCE, "the test wants one obstacle near the path"
 
 
 def test_contacts_read_only_when_reachable_are_those_read_every_tick():

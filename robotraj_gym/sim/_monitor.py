@@ -21,10 +21,12 @@ Policy (measured on this kind of machine, see benchmarks/bench_sim.py):
   distance so far ``b`` means nothing changes until the arm can have
   travelled ``d - b``; one that finds nothing within ``b +``
   :data:`NEAR_CLEARANCE` waits until it can have travelled that far. While
-  the arm closes in, that is every tick; while it moves away, passes far
-  off or slows down in a blend, rarely. The minimum is the one measured
-  every tick (tested), at a fraction of the queries; a contact is never
-  missed either way, because contacts are read every tick.
+  the arm closes in, that is every tick; while it moves away or slows down
+  in a blend, rarely. So below :data:`NEAR_CLEARANCE` the minimum is the
+  one measured every tick (tested); farther away the distance matters less
+  and is sampled instead, at least every :data:`CLEARANCE_EVERY` ticks and
+  from the tick the arm can have come within ``NEAR_CLEARANCE``. A contact
+  is never missed, as contacts are read whenever one is possible.
 """
 
 from __future__ import annotations
@@ -41,10 +43,11 @@ __all__ = ["ContactMonitor", "CLEARANCE_RANGE", "NEAR_CLEARANCE", "CLEARANCE_EVE
 
 #: Obstacles farther than this (m) report an infinite clearance.
 CLEARANCE_RANGE = 5.0
-#: How far (m) beyond the best distance so far a clearance query looks.
+#: Below this clearance (m) the minimum is exact to the tick; a query also
+#: looks this far beyond the best distance so far.
 NEAR_CLEARANCE = 0.1
-#: Kept for callers of earlier versions: ticks between two clearance
-#: queries when nothing limited the arm's speed.
+#: Farther away, every obstacle is still measured at least every this many
+#: ticks (50 ms at the 5 ms servo period).
 CLEARANCE_EVERY = 10
 #: Safety factor on the planned joint speeds: under physics the arm may
 #: run a little ahead of its setpoints.
@@ -110,7 +113,11 @@ class ContactMonitor:
                     best[ob], self.best_tick[ob], b = d, k, d
             else:
                 d = radius  # at least
-            due[ob] = max(k + 1, int(travel.searchsorted(travel[k] + d - b)))
+            exact = int(travel.searchsorted(travel[k] + d - b))  # before this tick the minimum cannot change
+            if b >= NEAR_CLEARANCE and d >= NEAR_CLEARANCE:
+                # far away: sample at least every CLEARANCE_EVERY ticks, and from the tick it can have come near
+                exact = max(exact, min(k + CLEARANCE_EVERY, int(travel.searchsorted(travel[k] + d - NEAR_CLEARANCE))))
+            due[ob] = max(k + 1, exact)
             if self._only_obstacles:
                 self._touch[ob] = max(k + 1, int(travel.searchsorted(travel[k] + d))) if d > 0.0 else k + 1
         if self._only_obstacles:
