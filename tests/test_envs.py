@@ -140,9 +140,13 @@ def test_analytic_clearance_matches_pybullet():
         a, b = analytic.step(action)[4], bullet.step(action)[4]
         assert a["collision"] == b["collision"]
         np.testing.assert_array_equal(a["clearances"] < 0, b["clearances"] < 0)
-        # distances agree wherever the bodies stay apart; penetration depths are each model's own
-        apart = (a["clearances"] >= 0) & np.isfinite(a["clearances"]) & (a["clearances"] < 2.0)
-        np.testing.assert_allclose(a["clearances"][apart], b["clearances"][apart], atol=1e-3)
+        # distances agree where the monitor is exact (within 10 cm); farther away it samples, so it
+        # can only report more; penetration depths are each model's own
+        near = (a["clearances"] >= 0) & (a["clearances"] < 0.1)
+        np.testing.assert_allclose(a["clearances"][near], b["clearances"][near], atol=1e-3)
+        far = (a["clearances"] >= 0.1) & (a["clearances"] < 2.0)
+        assert np.all(b["clearances"][far] >= a["clearances"][far] - 1e-3)
+        assert np.all(b["clearances"][far] <= a["clearances"][far] + 0.05)
     analytic.close()
     bullet.close()
 
@@ -159,10 +163,12 @@ def test_physics_env_clearance_from_geometry_matches_the_simulators_queries():
         queried = env._world.sim.execute(env.plan(action, env._scenario.start, env._scenario.goal)[0])
         assert info["log"].contacts == queried.contacts
         for slot, body in enumerate(env._world.obstacle_ids()):
-            if queried.clearance[body] >= 0:
-                assert info["clearances"][slot] == pytest.approx(min(queried.clearance[body], 2.0), abs=1e-3)
+            if 0 <= info["clearances"][slot] < 0.1:  # where the simulator's queries are exact
+                assert info["clearances"][slot] == pytest.approx(queried.clearance[body], abs=1e-3)
                 compared += 1
-    assert compared >= 8
+            elif info["clearances"][slot] < 2.0:  # farther, the simulator samples: never below the exact value
+                assert queried.clearance[body] >= info["clearances"][slot] - 1e-3
+    assert compared >= 4
     env.close()
 
 

@@ -73,7 +73,7 @@ def test_the_demo_command_refuses_the_gui_without_a_display(tmp_path, monkeypatc
 
 
 def test_the_cli_knows_every_demo_without_importing_the_simulator():
-    assert set(_DEMOS) == set(DEMOS)
+    assert set(_DEMOS) == set(DEMOS) | {"agent"}  # the agent demo lives in rl (it needs a trained model)
 
 
 def test_figure_7_10_runs_collide_straight_and_clear_with_via_points():
