@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The training runs behind the README's results table (a benchmark, not a test: about 45 minutes on 2 cores).
+# The training runs behind the README's results table (a benchmark, not a test: about 50 minutes on 2 cores).
 #
 #   bash benchmarks/train_results.sh [RUNS_DIR]     (default runs/)
 #
