@@ -164,8 +164,8 @@ def _demo(args: argparse.Namespace) -> int:
     from .sim import GuiUnavailableError
 
     out = Path(args.out) if args.out else Path("figures") / f"demo-{args.name}.png"
-    if args.name != "agent" and (args.model or args.episodes is not None):
-        print(f"robotraj demo: --model and --episodes belong to the agent demo, not {args.name}", file=sys.stderr)
+    if args.name != "agent" and (args.model or args.episodes is not None or not args.physics):
+        print(f"robotraj demo: --model, --episodes and --no-physics belong to the agent demo, not {args.name}", file=sys.stderr)
         return 2
     try:
         if args.name == "agent":

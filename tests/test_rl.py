@@ -128,6 +128,7 @@ def test_cli_demo_agent_needs_a_model(tmp_path, capsys):
     assert "--model" in capsys.readouterr().err
     assert main(["demo", "agent", "--model", str(tmp_path / "missing.zip")]) == 2
     assert main(["demo", "example-7.1", "--model", "x.zip"]) == 2
+    assert main(["demo", "example-7.1", "--no-physics"]) == 2
 
 
 def test_lspb_tuning_baselines_are_the_limits_and_a_gentler_rule():
