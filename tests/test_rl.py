@@ -66,6 +66,7 @@ def smoke_run(tmp_path_factory):
 
 def test_training_writes_model_config_and_curve(smoke_run):
     assert smoke_run.model_path.exists() and smoke_run.curve_png.exists()
+    assert (smoke_run.out / "sb3" / "progress.csv").exists()  # SB3's statistics beside the run, not in /tmp
     config = json.loads(smoke_run.config_path.read_text())
     assert config["env_id"] == ENV and config["hyperparams"]["n_steps"] == 256 and config["physics"] is False
     rows = smoke_run.curve_csv.read_text().strip().splitlines()

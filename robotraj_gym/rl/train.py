@@ -144,7 +144,9 @@ def train(config: TrainConfig) -> TrainResult:
     config_path = out / "config.json"
     config_path.write_text(json.dumps(config.to_json(), indent=2))
     hyper = config.model_kwargs()
-    tensorboard = str(out / "tensorboard") if importlib.util.find_spec("tensorboard") else None
+    # SB3's own statistics go to out/sb3 (progress.csv, TensorBoard events when installed); without a
+    # logger of our own SB3 would make an empty folder in the system's temp directory on every run.
+    formats = ["csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
     venv = _vector_env(config)
     rows: list = []
     curve_csv, curve_png = out / "curve.csv", out / "curve.png"
@@ -154,7 +156,10 @@ def train(config: TrainConfig) -> TrainResult:
     threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
     try:
-        model = _algorithm(config.algo)("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=tensorboard, **hyper)
+        from stable_baselines3.common.logger import configure
+
+        model = _algorithm(config.algo)("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
+        model.set_logger(configure(str(out / "sb3"), formats))
         progress = config.progress_bar and importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")
         model.learn(total_timesteps=config.timesteps, callback=_curve_callback(config, rows, curve_csv), progress_bar=bool(progress))
     finally:
