@@ -33,7 +33,7 @@ import numpy as np
 
 from ..robots.planar2r import LINK_WIDTH
 
-__all__ = ["link_clearance", "clearance_along", "straight_line", "line_samples_for", "analytic_log", "DECISION_MARGIN"]
+__all__ = ["link_clearance", "clearance_along", "straight_line", "line_samples_for", "analytic_log", "clearance_minima", "with_planar_clearance", "DECISION_MARGIN"]
 
 #: Generated episodes keep the straight joint-space move at least this far
 #: (m) from the collision boundary: a blocked episode's straight move
@@ -100,6 +100,28 @@ def line_samples_for(start: np.ndarray, goal: np.ndarray, reach: float, resoluti
 
 
 # ------------------------------------------------------------ analytic runs
+def clearance_minima(per_tick: np.ndarray, t: np.ndarray, keys) -> tuple[MappingProxyType, MappingProxyType]:
+    """Per obstacle key, the smallest clearance of ``per_tick`` ``(N, M)`` and when, as an ExecutionLog holds them."""
+    worst = per_tick.argmin(axis=0)
+    clearance = {k: float(per_tick[worst[i], i]) for i, k in enumerate(keys)}
+    when = {k: float(t[worst[i]]) for i, k in enumerate(keys)}
+    return MappingProxyType(clearance), MappingProxyType(when)
+
+
+def with_planar_clearance(log, keys, centers, radii, l1: float, l2: float):
+    """``log`` with its clearance per obstacle body computed from the measured joints (exact for the 2R's circles).
+
+    The simulator then needs no distance queries: they cost about a tenth
+    of a physics run near obstacles, and the box-circle distance here is
+    what PyBullet reports for these bodies to within 0.5 mm while they are
+    apart (tick 0, the start, is checked as well).
+    """
+    import dataclasses
+
+    clearance, when = clearance_minima(clearance_along(log.q, centers, radii, l1, l2), log.t, keys)
+    return dataclasses.replace(log, clearance=clearance, clearance_time=when)
+
+
 def analytic_log(samples, centers, radii, robot, *, servo_dt: float, wall_started: float):
     """The :class:`~robotraj_gym.sim.ExecutionLog` of an ideal-tracking 2R run, checked analytically.
 
@@ -121,10 +143,7 @@ def analytic_log(samples, centers, radii, robot, *, servo_dt: float, wall_starte
                 depth = float(-d[ticks, m, link].min())
                 contacts.append(Contact("obstacle", m, f"link{link + 1}", "", float(t[ticks[0]]), float(t[ticks[-1]]), int(ticks.size), depth, 0.0))
     contacts.sort(key=lambda c: (c.t_first, c.body, c.link))
-    per_tick = d.min(axis=2)  # (N, M)
-    worst = per_tick.argmin(axis=0)
-    clearance = {m: float(per_tick[worst[m], m]) for m in range(per_tick.shape[1])}
-    clearance_time = {m: float(t[worst[m]]) for m in range(per_tick.shape[1])}
+    clearance, clearance_time = clearance_minima(d.min(axis=2), t, range(d.shape[1]))
     names = tuple(robot.joint_names)
     return ExecutionLog(
         robot="planar2r",
@@ -142,7 +161,7 @@ def analytic_log(samples, centers, radii, robot, *, servo_dt: float, wall_starte
         joint_limits=np.array(robot.joint_limits, dtype=float),
         velocity_limits=np.array(robot.velocity_limits, dtype=float),
         contacts=tuple(contacts),
-        clearance=MappingProxyType(clearance),
-        clearance_time=MappingProxyType(clearance_time),
+        clearance=clearance,
+        clearance_time=clearance_time,
         wall_time=time.perf_counter() - wall_started,
     )

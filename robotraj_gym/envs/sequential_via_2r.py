@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import time
 from types import MappingProxyType
 
 import gymnasium as gym
 import numpy as np
 
 from ..planning import SERVO_PERIOD, Trajectory, cubic_via, quintic_via
-from ..sim import setpoints
 from ._common import check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, polynomial_durations, try_plan
-from ._planar import analytic_log
 from ._planar_task import OBSTACLE_RADII
 from ._via_actions import ViaFrame, duration_scale
 from ._via_task import VIA_REWARD_WEIGHTS
@@ -19,11 +16,11 @@ from ._world import SimWorld
 from .via_point_2r import (
     COLLISION_CHECKS,
     ViaPoint2REnv,
+    execute_planar,
     new_planar_scenario,
     planar_arm,
     planar_observation,
     planar_observation_space,
-    with_planar_clearance,
 )
 
 __all__ = ["SequentialVia2REnv", "SEQUENTIAL_REWARD_WEIGHTS"]
@@ -256,22 +253,7 @@ class SequentialVia2REnv(gym.Env):
 
     def _run(self, segment):
         """Execute one segment from the current state: physics, or kinematic (analytic or PyBullet)."""
-        first = self._segments == 0
-        if not self.physics and self.collision_check == "analytic":
-            started = time.perf_counter()
-            samples = setpoints(segment, SERVO_PERIOD, 2)
-            s = self._scenario
-            log = analytic_log(samples, s.extra["centers"], s.extra["radii"], self.robot, servo_dt=SERVO_PERIOD, wall_started=started)
-            return log, range(len(s.obstacles))
-        from ..sim.kinematic import execute_kinematic
-
-        sim = self._world.sim
-        keys = self._world.obstacle_ids()
-        if not self.physics:
-            return execute_kinematic(sim, segment), keys
-        log = sim.execute(segment, reset=first, clearance=False)  # clearance exactly from the geometry, as ViaPoint2R
-        s = self._scenario
-        return with_planar_clearance(log, keys, s.extra["centers"], s.extra["radii"], self.robot), keys
+        return execute_planar(self, segment, reset=self._segments == 0)
 
     # ---------------------------------------------------------------- render
     def render(self):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import time
-from types import MappingProxyType
 
 import gymnasium as gym
 import numpy as np
@@ -13,7 +12,7 @@ from ..chapter import EXAMPLE_7_1_ARM
 from ..planning import SERVO_PERIOD
 from ..robots import Planar2R
 from ._common import CLEARANCE_CAP
-from ._planar import analytic_log, clearance_along
+from ._planar import analytic_log, with_planar_clearance
 from ._planar_task import MAX_DRAWS, OBSTACLE_RADII, PlanarTask
 from ._via_task import Scenario, ViaPointTask
 from ._world import SimWorld
@@ -220,43 +219,35 @@ class ViaPoint2REnv(ViaPointTask):
     # --------------------------------------------------------------- execute
     def _execute(self, trajectory):
         """Run the trajectory: physics, kinematic in PyBullet, or kinematic analytic."""
-        if not self.physics and self.collision_check == "analytic":
-            return self.analytic_run(trajectory), range(len(self._scenario.obstacles)), frozenset()
-        from ..sim.kinematic import execute_kinematic
+        log, keys = execute_planar(self, trajectory)
+        return log, keys, frozenset()
 
-        sim = self._world.sim
-        keys = self._world.obstacle_ids()
-        if not self.physics:
-            return execute_kinematic(sim, trajectory), keys, frozenset()
-        log = sim.execute(trajectory, clearance=False)  # contacts from the physics, clearance exactly from the geometry
-        s = self._scenario
-        return with_planar_clearance(log, keys, s.extra["centers"], s.extra["radii"], self.robot), keys, frozenset()
 
-    def analytic_run(self, trajectory):
-        """The ideal-tracking :class:`~robotraj_gym.sim.ExecutionLog` of ``trajectory``, checked analytically."""
+def execute_planar(env, program, *, reset: bool = True):
+    """``(log, obstacle keys)`` of ``program`` on a 2R env: physics, kinematic in PyBullet, or analytic.
+
+    Analytic (``physics=False``, ``collision_check="analytic"``): ideal
+    tracking checked with the exact geometry, no PyBullet, keys are the
+    slots. Physics: contacts from the simulator, clearance from the
+    geometry on the measured joints (:func:`._planar.with_planar_clearance`).
+    ``reset=False`` goes on from the simulator's current state (physics only).
+    """
+    s = env._scenario
+    centers, radii = s.extra["centers"], s.extra["radii"]
+    if not env.physics and env.collision_check == "analytic":
         from ..sim import setpoints
 
         started = time.perf_counter()
-        samples = setpoints(trajectory, SERVO_PERIOD, 2)
-        s = self._scenario
-        return analytic_log(samples, s.extra["centers"], s.extra["radii"], self.robot, servo_dt=SERVO_PERIOD, wall_started=started)
+        samples = setpoints(program, SERVO_PERIOD, 2)
+        return analytic_log(samples, centers, radii, env.robot, servo_dt=SERVO_PERIOD, wall_started=started), range(len(s.obstacles))
+    sim = env._world.sim
+    keys = env._world.obstacle_ids()
+    if not env.physics:
+        from ..sim.kinematic import execute_kinematic
 
-
-def with_planar_clearance(log, keys, centers, radii, robot):
-    """``log`` with its clearance per obstacle body computed from the measured joints (exact for the 2R's circles).
-
-    The simulator then needs no distance queries: they cost about a tenth
-    of a physics run near obstacles, and the box-circle distance of
-    :mod:`._planar` is what PyBullet reports for these bodies to within
-    0.5 mm while they are apart (tick 0, the start, is checked as well).
-    """
-    import dataclasses
-
-    per_tick = clearance_along(log.q, centers, radii, robot.l1, robot.l2)  # (N, M)
-    worst = per_tick.argmin(axis=0)
-    clearance = {k: float(per_tick[worst[i], i]) for i, k in enumerate(keys)}
-    when = {k: float(log.t[worst[i]]) for i, k in enumerate(keys)}
-    return dataclasses.replace(log, clearance=MappingProxyType(clearance), clearance_time=MappingProxyType(when))
+        return execute_kinematic(sim, program), keys
+    log = sim.execute(program, reset=reset, clearance=False)  # contacts from the physics, clearance from the geometry
+    return with_planar_clearance(log, keys, centers, radii, env.robot.l1, env.robot.l2), keys
 
 
 # --------------------------------------------------------------- scenarios

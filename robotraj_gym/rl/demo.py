@@ -72,7 +72,7 @@ def _play(env, seed: int, policy) -> tuple[dict, np.ndarray, object, bool | None
     return _summary(info, reward), env.render(), info.get("log"), reset_info.get("blocked")
 
 
-def _figure(env_id: str, episodes: list[AgentEpisode], title: str):
+def _figure(episodes: list[AgentEpisode], title: str):
     from matplotlib.figure import Figure
 
     rows = len(episodes)
@@ -137,7 +137,7 @@ def agent_demo(
         figure_path.parent.mkdir(parents=True, exist_ok=True)
         algo = config.algo.upper() if config else "model"
         title = f"{algo} on {env_id}: held-out episodes, straight move vs learned via points" + ("" if physics else " (ideal tracking)")
-        _figure(env_id, played, title).savefig(figure_path, dpi=100)
+        _figure(played, title).savefig(figure_path, dpi=100)
         echo(f"wrote {figure_path}")
     if gif is not None:
         from ..sim.render import write_frames

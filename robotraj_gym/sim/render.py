@@ -150,33 +150,21 @@ def write_frames(path, frames: list[np.ndarray], fps: float) -> None:
         raise RuntimeError(f"no video writer for {path.suffix} is installed ({exc}); write a .gif instead") from exc
 
 
-def record(
-    sim,
-    program,
-    path,
-    *,
-    fps: float = 20.0,
-    width: int = 320,
-    height: int = 240,
-    camera=None,
-    renderer: str = "tiny",
-    control: str | None = None,
-    show_path: bool = True,
-):
+def record(sim, program, path, **options):
     """Execute ``program`` on ``sim`` and write a GIF (or MP4) of the arm following it.
 
     A frame is rendered every ``1 / fps`` seconds of simulated time (the
     physics is not slowed down in between), with the desired tool path and
-    the tool's trail drawn over it when ``show_path``. Returns the run's
+    the tool's trail drawn over it when ``show_path``. ``options`` are those
+    of :func:`record_frames` (``fps``, ``width``, ``height``, ``camera``,
+    ``renderer``, ``control``, ``show_path``). Returns the run's
     :class:`~robotraj_gym.sim.ExecutionLog` (its wall time includes the
     rendering).
     """
     started = time.perf_counter()
     path = Path(path)
-    _writer_options(path, _fps(fps))  # a bad suffix fails before the run
-    log, frames, frame_rate = record_frames(
-        sim, program, fps=fps, width=width, height=height, camera=camera, renderer=renderer, control=control, show_path=show_path, started=started
-    )
+    _writer_options(path, _fps(options.get("fps", 20.0)))  # a bad suffix fails before the run
+    log, frames, frame_rate = record_frames(sim, program, started=started, **options)
     write_frames(path, frames, frame_rate)
     return log
 

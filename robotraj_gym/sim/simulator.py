@@ -193,6 +193,7 @@ class Simulator:
         self._setup_world(gravity)
         self._obstacles: dict[int, str] = {}
         self._state = self._client.saveState()
+        self._changing = False  # inside obstacle_changes()
 
     def _setup_world(self, gravity: float) -> None:
         c = self._client
@@ -250,8 +251,6 @@ class Simulator:
         rest). The arm's current state is put back afterwards. Inside
         :meth:`obstacle_changes` the save happens once, at the end.
         """
-        if getattr(self, "_changing", False):
-            return change()
         with self.obstacle_changes():
             return change()
 
@@ -263,7 +262,7 @@ class Simulator:
         the iiwa loaded; an env that replaces several obstacles per episode
         pays that once inside this block.
         """
-        if getattr(self, "_changing", False):
+        if self._changing:  # inside an outer block: it saves
             yield
             return
         c = self.client
