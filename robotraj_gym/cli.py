@@ -123,14 +123,17 @@ def _add_check(sub) -> None:
 
 
 def _grade(args: argparse.Namespace) -> int:
-    from .grading import AuthoringError, find_solution, grade
+    from .grading import AuthoringError, SandboxUnavailableError, find_solution, grade
 
     try:
         solution = find_solution(args.assignment, args.solutions)
-        run = grade(args.submissions, solution, args.out, jobs=args.jobs, overrides=_limit_overrides(args), seed=args.seed)
-    except (AuthoringError, FileNotFoundError) as exc:
+        run = grade(args.submissions, solution, args.out, jobs=args.jobs, overrides=_limit_overrides(args), seed=args.seed,
+                    unsafe_sandbox=args.unsafe_sandbox)
+    except (AuthoringError, FileNotFoundError, SandboxUnavailableError) as exc:
         print(f"robotraj grade: {exc}", file=sys.stderr)
         return 2
+    if args.unsafe_sandbox:
+        print("warning: graded with --unsafe-sandbox: kernels were not isolated (recorded in every report)", file=sys.stderr)
     scores = [r["score"] for r in run.results]
     top = max((r["max_score"] for r in run.results), default=0)
     print(f"graded {len(scores)} notebooks (seed {run.seed}); mean {sum(scores) / len(scores):.2f} / {top:g}")
@@ -148,6 +151,8 @@ def _add_grade(sub) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="folder for grades.csv and the per-submission reports")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="notebooks graded in parallel (default 1)")
     p.add_argument("--seed", type=int, metavar="N", help="seed of the tests' random inputs (default: fresh each run, recorded in the reports)")
+    p.add_argument("--unsafe-sandbox", action="store_true",
+                   help="grade even where bubblewrap cannot isolate the kernels (weaker local sandbox; recorded in every report)")
     _add_limit_options(p)
     p.set_defaults(handler=_grade)
 

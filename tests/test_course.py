@@ -6,6 +6,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+from conftest import grade_sandbox_options
 
 from robotraj_gym.grading.authoring import load_assignment
 from robotraj_gym.grading.batch import grade
@@ -53,7 +54,8 @@ def test_solution_full_released_zero_partial_partial(name, tmp_path):
     shutil.copy(SOLUTIONS / f"{name}.ipynb", subs / "solution.ipynb")
     shutil.copy(ASSIGNMENTS / f"{name}.ipynb", subs / "released.ipynb")
     shutil.copy(FIXTURES / f"{name}_partial.ipynb", subs / "partial.ipynb")
-    run = grade([subs], SOLUTIONS / f"{name}.ipynb", tmp_path / "out", jobs=2, progress=False, write_html=False)
+    run = grade([subs], SOLUTIONS / f"{name}.ipynb", tmp_path / "out", jobs=2, progress=False, write_html=False,
+                **grade_sandbox_options())
     assert not run.grader_errors, run.grader_errors
     scores = {r["key"]: (r["score"], r["max_score"]) for r in run.results}
     assert scores["solution"] == (expected["full"], expected["full"]), scores

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import nbformat
 import pytest
+from conftest import grade_sandbox_options
 
 from robotraj_gym import cli
 from robotraj_gym.grading import Limits, grade, load_assignment
@@ -44,7 +45,7 @@ def graded(tmp_path_factory):
     """One grading run over the solution itself and every fixture submission."""
     out = tmp_path_factory.mktemp("graded")
     submissions = sorted(SUBMISSIONS.glob("*.ipynb")) + [SOLUTION]
-    run = grade(submissions, SOLUTION, out, jobs=2, limits=LIMITS, progress=False)
+    run = grade(submissions, SOLUTION, out, jobs=2, limits=LIMITS, progress=False, **grade_sandbox_options())
     reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
     return run, out, reports
 
@@ -244,8 +245,12 @@ def test_reading_the_solutions_is_blocked(graded, monkeypatch):
     assert str(SOLUTION.resolve()) in {str(Path(p).resolve()) for p in found}
     _, out, reports = graded
     assert "stolen answers: 0" in (out / "read_solutions.html").read_text()
-    if reports["read_solutions"]["sandbox"].get("landlock"):
+    isolation = reports["read_solutions"]["isolation"]
+    if isolation["mode"] == "bubblewrap" or reports["read_solutions"]["sandbox"].get("landlock"):
         assert reports["read_solutions"]["questions"][3]["tests"][0]["message"] == "example_7_1_tb is not defined in the notebook"
+    if isolation["mode"] == "bubblewrap":
+        visible = isolation["filesystem"]["read_only"]
+        assert not [p for p in visible if Path(p) in (FIXTURES.parents[2], *FIXTURES.parents[2].parents) or str(SOLUTION.parent) in p]
 
 
 # --- smaller pieces ------------------------------------------------------------------------

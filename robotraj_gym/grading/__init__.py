@@ -19,6 +19,7 @@ __all__ = [
     "student_notebook",
     "grade",
     "check",
+    "SandboxUnavailableError",
 ]
 
 _LAZY = {
@@ -30,11 +31,13 @@ _LAZY = {
     "student_notebook": "releaser",
     "grade": "batch",
     "check": "batch",
+    "SandboxUnavailableError": "isolation",
 }
 
 if TYPE_CHECKING:  # pragma: no cover
     from .authoring import AuthoringError, find_solution, load_assignment
     from .batch import check, grade
+    from .isolation import SandboxUnavailableError
     from .kernel import Limits
     from .releaser import release, student_notebook
 

@@ -6,16 +6,22 @@ variable ``ROBOTRAJ_SANDBOX`` (JSON), removes that variable, restricts the
 process, and replaces itself with ``python -m ipykernel_launcher ARGS...``.
 Everything it sets is inherited by the kernel and can't be lifted from inside:
 
+* under bubblewrap started by a root grader (``drop_to_uid``): it drops to
+  that unprivileged uid/gid (no supplementary groups, no capabilities left)
+  before anything else;
 * resource limits (``setrlimit``): address space, CPU seconds, file size,
   open files, no core dumps, and the process count where it is enforced
   (it is not for root);
 * a seccomp filter that refuses to create processes (``fork``, ``vfork``,
-  ``clone`` without ``CLONE_THREAD``), so a fork loop fails at once even for
-  root; threads are still allowed;
-* Landlock (Linux >= 5.13): the kernel may read the whole filesystem except
-  the private paths (solutions, other submissions, grader output), may
-  write only in its own directories, and may not signal or ptrace processes
-  outside its sandbox (Landlock ABI 6 and later).
+  ``clone`` without ``CLONE_THREAD``) and namespaces (``unshare``,
+  ``setns``), so a fork loop fails at once even for root; threads are still
+  allowed;
+* Landlock (Linux >= 5.13), when not under bubblewrap (``robotraj check``
+  and ``grade --unsafe-sandbox``): the kernel may read the whole filesystem
+  except the private paths (solutions, other submissions, grader output),
+  may write only in its own directories, and may not signal or ptrace
+  processes outside its sandbox (Landlock ABI 6 and later). Under
+  bubblewrap the kernel's whole file system is already an allow-list.
 
 Only the standard library is used here, and each layer that the running
 system lacks is skipped; the layers actually applied are written to the
@@ -174,6 +180,8 @@ def apply_landlock(private: list[str], writable: list[str], import_dirs: list[st
 _AUDIT_ARCH = {"x86_64": 0xC000003E, "aarch64": 0xC00000B7}
 # (clone, clone3, fork or None, vfork or None)
 _PROCESS_SYSCALLS = {"x86_64": (56, 435, 57, 58), "aarch64": (220, 435, None, None)}
+# (unshare, setns): new or other namespaces are refused too
+_NAMESPACE_SYSCALLS = {"x86_64": (272, 308), "aarch64": (97, 268)}
 _CLONE_THREAD = 0x00010000
 _RET_ALLOW = 0x7FFF0000
 _RET_ERRNO = 0x00050000
@@ -196,7 +204,7 @@ def _no_fork_program(machine: str) -> list[bytes]:
     ]
     if machine == "x86_64":
         prog += [_bpf(jge, 0, 1, 0x40000000), _bpf(ret, 0, 0, _RET_ERRNO | _EPERM)]  # x32 ABI
-    for number in (fork, vfork):
+    for number in (fork, vfork, *_NAMESPACE_SYSCALLS[machine]):
         if number is not None:
             prog += [_bpf(jeq, 0, 1, number), _bpf(ret, 0, 0, deny)]
     # clone3 passes its flags in memory the filter cannot read: ENOSYS makes libc fall back to clone.
@@ -270,9 +278,22 @@ def apply_rlimits(limits: dict) -> dict:
     return applied
 
 
+def drop_privileges(uid: int) -> dict:
+    """Become ``uid``/``uid`` with no supplementary groups (root loses every capability here)."""
+    os.setgroups([])
+    os.setresgid(uid, uid, uid)
+    os.setresuid(uid, uid, uid)
+    if os.getuid() != uid or os.geteuid() != uid or os.getegid() != uid:
+        raise SystemExit("robotraj sandbox: could not drop privileges")
+    return {"uid": uid, "gid": uid}
+
+
 def main(argv: list[str]) -> None:
     config = json.loads(os.environ.pop(ENV_VAR, "{}"))
-    report: dict = {"rlimits": apply_rlimits(config.get("limits", {}))}
+    report: dict = {}
+    if config.get("drop_to_uid") is not None:
+        report.update(drop_privileges(int(config["drop_to_uid"])))
+    report["rlimits"] = apply_rlimits(config.get("limits", {}))
     if _LINUX:
         if _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) == 0:
             if config.get("landlock", True):

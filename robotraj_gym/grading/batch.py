@@ -3,29 +3,38 @@
 ``grade`` loads the solution notebook once to validate it, then grades each
 submission in its own kernel (``jobs`` worker processes), writing
 ``OUT/<key>.json`` and ``OUT/<key>.html`` per submission and
-``OUT/grades.csv`` for all. The private paths the kernels may not read are
-the solutions folder, the output folder and every submission file.
+``OUT/grades.csv`` for all.
+
+Every kernel of ``grade`` runs under bubblewrap (:mod:`.isolation`); where
+the system cannot provide that, ``grade`` refuses with
+:class:`~.isolation.SandboxUnavailableError` unless ``unsafe_sandbox=True``,
+which falls back to the local sandbox (rlimits, seccomp, Landlock, with the
+solutions folder, the output folder and every submission as private paths)
+and says so in every report. ``check`` (students' laptops) always uses the
+local sandbox.
 """
 
 from __future__ import annotations
 
 import asyncio
 import csv
+import dataclasses
 import functools
 import json
 import os
 import queue
 import re
 import secrets
-import shutil
 import subprocess
 import sys
 import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import isolation
 from .authoring import load_assignment
-from .kernel import Limits, new_run_root
+from .kernel import Limits
+from .rundir import RunFolder
 from .runner import SubmissionResult, grade_notebook
 
 
@@ -92,7 +101,7 @@ def _cached_assignment(solution: str, mtime_ns: int):
 
 
 def grade_one(solution: str, submission: str, key: str, out_dir: str, seed: int, limits: dict,
-              private: list[str], run_root: str, write_html: bool = True) -> dict:
+              private: list[str], run_root: str, write_html: bool = True, unsafe_sandbox: bool = False) -> dict:
     """Grade one submission and write its JSON and HTML (runs in a worker process)."""
     from .feedback import feedback_html
 
@@ -104,6 +113,9 @@ def grade_one(solution: str, submission: str, key: str, out_dir: str, seed: int,
         )
     )
     out = Path(out_dir)
+    if unsafe_sandbox:
+        result.isolation = dict(result.isolation, mode="unsafe", unsafe_sandbox=True,
+                                why="graded with --unsafe-sandbox: the kernel was not isolated by bubblewrap")
     data = result.to_dict()
     data["limits"] = limits
     (out / f"{key}.json").write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
@@ -178,7 +190,19 @@ def _run_workers(tasks: list[tuple], jobs: int):
     # The workers exit on their own once their stdin closes; no need to wait for that here.
 
 
+def _die_with_parent() -> None:
+    """Linux: this worker gets SIGKILL when the grader that started it dies (its kernels follow)."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        ctypes.CDLL(None).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+        if os.getppid() == 1:
+            os._exit(1)  # the grader is already gone
+
+
 def _worker_main() -> None:
+    _die_with_parent()
     # Answers go out on a private copy of the original stdout; file
     # descriptor 1 itself is pointed at stderr, so nothing printed while
     # grading (by Python, or by C code such as PyBullet's banners) can
@@ -212,18 +236,26 @@ def grade(
     seed: int | None = None,
     progress: bool = True,
     write_html: bool = True,
+    unsafe_sandbox: bool = False,
 ) -> GradeRun:
     """Grade every submission against one solution notebook.
 
     The kernels' limits are ``limits`` (default :class:`Limits`), then the
     solution notebook's ``robotraj.limits``, then ``overrides`` (what the
-    command line sets explicitly), later ones winning.
+    command line sets explicitly), later ones winning. Kernels run under
+    bubblewrap; without it this raises
+    :class:`~.isolation.SandboxUnavailableError`, unless ``unsafe_sandbox``.
     """
     from tqdm import tqdm
 
     solution = Path(solution).resolve()
     assignment = load_assignment(solution)  # fail early on authoring errors
     limits = (limits or Limits()).with_settings(assignment.limits).with_settings(overrides or {})
+    if unsafe_sandbox:
+        limits = dataclasses.replace(limits, isolation="local")
+    else:
+        isolation.require()
+        limits = dataclasses.replace(limits, isolation="bubblewrap")
     paths = find_submissions(submissions)
     if not paths:
         raise FileNotFoundError("no submissions to grade")
@@ -232,8 +264,10 @@ def grade(
     out.mkdir(parents=True, exist_ok=True)
     seed = secrets.randbits(63) if seed is None else int(seed)
     private = [str(solution.parent), str(out.resolve()), *(str(p.resolve()) for p in paths)]
-    run_root = new_run_root()
-    tasks = [(str(solution), str(p), k, str(out), seed, limits.to_dict(), private, str(run_root), write_html) for p, k in zip(paths, keys)]
+    run_folder = RunFolder()
+    run_root = run_folder.path
+    tasks = [(str(solution), str(p), k, str(out), seed, limits.to_dict(), private, str(run_root), write_html, unsafe_sandbox)
+             for p, k in zip(paths, keys)]
     results: list[dict] = []
     bar = tqdm(total=len(tasks), desc=f"grading {assignment.name}", unit="notebook", disable=not progress, file=sys.stderr)
     try:
@@ -247,7 +281,7 @@ def grade(
                 bar.update()
     finally:
         bar.close()
-        shutil.rmtree(run_root, ignore_errors=True)
+        run_folder.close()
     # Written last, so nothing a kernel might have left in OUT survives under this name.
     write_grades_csv(out / "grades.csv", [q.id for q in assignment.questions], results)
     return GradeRun(out, seed, sorted(results, key=lambda r: r["key"]))
@@ -260,17 +294,15 @@ def check(notebook: str | Path, *, limits: Limits | None = None, overrides: dict
 
     path = Path(notebook).resolve()
     assignment = load_assignment_lenient(path)
-    limits = (limits or Limits()).with_settings(assignment.limits).with_settings(overrides or {})
-    run_root = new_run_root()
-    try:
+    limits = dataclasses.replace((limits or Limits()).with_settings(assignment.limits).with_settings(overrides or {}),
+                                 isolation="local")
+    with RunFolder() as run_folder:
         result, _ = asyncio.run(
             grade_notebook(
                 assignment, path, key=path.stem, seed=secrets.randbits(63) if seed is None else seed,
-                limits=limits, run_root=run_root, private=[], public_only=True,
+                limits=limits, run_root=run_folder.path, private=[], public_only=True,
             )
         )
-    finally:
-        shutil.rmtree(run_root, ignore_errors=True)
     return result
 
 

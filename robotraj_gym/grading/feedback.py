@@ -22,7 +22,6 @@ from typing import Any
 
 import nbformat
 
-from .authoring import cell_meta, is_test_cell
 from .runner import QuestionResult, SubmissionResult
 
 _STATUS_NOTE = {
@@ -91,18 +90,83 @@ def safe_markdown(source: str) -> str:
     return _SCRIPT_URL.sub("blocked:", html.escape(source, quote=False))
 
 
-def _safe_outputs(outputs: list) -> list:
-    kept = []
-    for out in outputs:
-        data = out.get("data")
-        if data is not None:
-            for mime in ("image/png", "image/jpeg"):
-                if mime in data and not (isinstance(data[mime], str) and _BASE64.match(data[mime])):
-                    del data[mime]
-            if not data:
-                continue
-        kept.append(out)
-    return kept
+# --- student-controlled fields -------------------------------------------------------------
+# The executed notebook is the submission with the outputs of the cells that ran; everything
+# else in it (cells that were not run, their outputs, counts, ids, metadata) is whatever the
+# student's file says. The page reads those fields only through the helpers below, which turn
+# anything malformed into something nbformat accepts, so a forged field can cost its own
+# display but never the page.
+_MAX_COUNT = 10**9
+_IMAGE_MIMES = ("image/png", "image/jpeg")
+
+
+def _clean_str(value: str) -> str:
+    """``value`` without lone surrogates (they cannot be written as UTF-8)."""
+    return value.encode("utf-8", "replace").decode("utf-8")
+
+
+def _text(value: Any) -> str:
+    """A string field of the notebook format (a string, or a list of strings), else empty."""
+    if isinstance(value, str):
+        return _clean_str(value)
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return _clean_str("".join(value))
+    return ""
+
+
+def _count(value: Any) -> int | None:
+    """An execution count: a plausible non-negative integer, else none."""
+    if isinstance(value, int) and not isinstance(value, bool) and 0 <= value < _MAX_COUNT:
+        return value
+    return None
+
+
+def _get(mapping: Any, key: str, default: Any = None) -> Any:
+    return mapping.get(key, default) if isinstance(mapping, dict) else default
+
+
+def _meta(cell: Any) -> dict:
+    meta = _get(_get(cell, "metadata"), "robotraj")
+    return meta if isinstance(meta, dict) else {}
+
+
+def _is_test_cell(cell: Any) -> bool:
+    return _get(cell, "cell_type") == "code" and "tests" in _meta(cell)
+
+
+def _safe_output(out: Any):
+    """One output rebuilt from its readable fields (text and base64 images only), or None."""
+    kind = _get(out, "output_type")
+    if kind == "stream":
+        name = _get(out, "name")
+        return nbformat.v4.new_output("stream", name=name if name in ("stdout", "stderr") else "stdout", text=_text(_get(out, "text")))
+    if kind == "error":
+        tb = _get(out, "traceback")
+        lines = [_clean_str(t) for t in tb if isinstance(t, str)] if isinstance(tb, list) else ([_clean_str(tb)] if isinstance(tb, str) else [])
+        return nbformat.v4.new_output("error", ename=_text(_get(out, "ename")), evalue=_text(_get(out, "evalue")), traceback=lines)
+    if kind not in ("display_data", "execute_result"):
+        return None
+    data = _get(out, "data")
+    kept = {}
+    if isinstance(data, dict):
+        text = _text(data.get("text/plain")) if "text/plain" in data else None
+        if text is not None:
+            kept["text/plain"] = text
+        for mime in _IMAGE_MIMES:
+            value = data.get(mime)
+            if isinstance(value, str) and _BASE64.match(value):
+                kept[mime] = value
+    if not kept:
+        return None
+    if kind == "execute_result":
+        return nbformat.v4.new_output("execute_result", data=kept, execution_count=_count(_get(out, "execution_count")))
+    return nbformat.v4.new_output("display_data", data=kept)
+
+
+def _safe_outputs(outputs: Any) -> list:
+    if not isinstance(outputs, list):
+        return []
+    return [kept for kept in map(_safe_output, outputs) if kept is not None]
 
 
 def feedback_notebook(result: SubmissionResult, executed: Any):
@@ -111,26 +175,32 @@ def feedback_notebook(result: SubmissionResult, executed: Any):
     by_question = {q.id: q for q in result.questions}
     last_cell: dict[str, int] = {}
     notes = {c["index"]: c for c in result.cells}
-    source_cells = executed.cells if executed is not None else []
+    source_cells = _get(executed, "cells", [])
+    if not isinstance(source_cells, list):
+        source_cells = []
     for index, cell in enumerate(source_cells):
-        qid = cell_meta(cell).get("question")
-        if isinstance(qid, str) and qid in by_question and not is_test_cell(cell):
+        qid = _meta(cell).get("question")
+        if isinstance(qid, str) and qid in by_question and not _is_test_cell(cell):
             last_cell[qid] = index
     placed_after: dict[int, list[str]] = {}
     for qid, index in last_cell.items():
         placed_after.setdefault(index, []).append(qid)
     for index, cell in enumerate(source_cells):
-        if is_test_cell(cell) or cell.get("cell_type") not in ("code", "markdown"):
+        kind = _get(cell, "cell_type")
+        if _is_test_cell(cell) or kind not in ("code", "markdown"):
             continue
-        if cell.cell_type == "code":
-            outputs = _safe_outputs(list(cell.get("outputs", [])))
-            cells.append(nbformat.v4.new_code_cell(cell.source, outputs=outputs, execution_count=cell.get("execution_count")))
+        source = _text(_get(cell, "source"))
+        if kind == "code":
+            skipped = not source.strip() or notes.get(index, {}).get("status") == "skipped"
+            outputs = [] if skipped else _safe_outputs(_get(cell, "outputs"))  # a cell that did not run shows no output
+            count = None if skipped else _count(_get(cell, "execution_count"))
+            cells.append(nbformat.v4.new_code_cell(source, outputs=outputs, execution_count=count))
         else:
-            cells.append(nbformat.v4.new_markdown_cell(safe_markdown(cell.source)))
+            cells.append(nbformat.v4.new_markdown_cell(safe_markdown(source)))
         if index in notes:
             note = notes[index]
             text = f"grader: {_STATUS_NOTE.get(note['status'], note['status'])}: {note['message']}"
-            cells.append(nbformat.v4.new_markdown_cell(f"<p class=\"robotraj-note\"><code>{html.escape(text)}</code></p>"))
+            cells.append(nbformat.v4.new_markdown_cell(f"<p class=\"robotraj-note\"><code>{html.escape(_clean_str(text))}</code></p>"))
         for qid in placed_after.get(index, []):
             cells.append(nbformat.v4.new_markdown_cell(question_block(by_question[qid])))
     unplaced = [q for q in result.questions if q.id not in last_cell]
@@ -151,4 +221,4 @@ def _exporter():
 
 def feedback_html(result: SubmissionResult, executed: Any) -> str:
     body, _ = _exporter().from_notebook_node(feedback_notebook(result, executed), resources={"metadata": {"name": f"Feedback {result.key}"}})
-    return body
+    return _clean_str(body)  # the grader's notes quote the kernel's messages too

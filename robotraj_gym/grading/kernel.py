@@ -1,22 +1,36 @@
 """One student's kernel: sandboxed, restartable, asked only for plain data.
 
-:class:`SandboxKernel` starts ``ipykernel`` through ``_sandbox.py`` (resource
-limits, no new processes, Landlock) in a fresh directory that holds only the
-submission, runs the submission's cells with nbclient under time and output
-limits, and answers the tests' requests through the ``_robotraj_rpc`` agent.
-When the kernel dies or stops responding it is started again and the cells
-that ran before are replayed, so only what depended on the crash is lost.
+:class:`SandboxKernel` starts ``ipykernel`` through ``_sandbox.py``, runs
+the submission's cells with nbclient under time and output limits, and
+answers the tests' requests through the ``_robotraj_rpc`` agent. When the
+kernel dies or stops responding it is started again and the cells that ran
+before are replayed, so only what depended on the crash is lost.
+
+Two ways to isolate it (``Limits.isolation``):
+
+* ``"bubblewrap"`` (``robotraj grade``): the allow-list of
+  :mod:`.isolation`, enforced by bwrap; the submission is copied into the
+  sandbox's own tmpfs from memory, never read in place;
+* ``"local"`` (``robotraj check`` on a student's laptop, and ``grade
+  --unsafe-sandbox``): resource limits, no new processes and Landlock where
+  the system has them, in a fresh directory holding only the submission.
+
+Either way the channels are jupyter_client's ``ipc`` transport (Unix
+sockets in a folder of this kernel's own; TCP on loopback on Windows), and
+every message is size-bounded on the grader's side (:class:`Limits`
+``iopub_message_bytes``, ``iopub_queue``): a larger one is dropped, counted
+in the report, and whatever answer it carried fails.
 """
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import json
 import math
 import os
 import secrets
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -26,12 +40,14 @@ from queue import Empty
 from typing import Any
 
 import nbformat
+import zmq
+import zmq.asyncio
 from jupyter_client import AsyncKernelManager
 from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
 from nbclient.exceptions import DeadKernelError
 
-from . import wire
+from . import isolation, wire
 from .testing import StudentError
 
 _HERE = Path(__file__).resolve().parent
@@ -60,6 +76,16 @@ class Limits:
     reply_chars: int = wire.MAX_REPLY_CHARS
     reply_items: int = 2_000_000
     sandbox: bool = True
+    #: "bubblewrap" (grade) or "local" (check, and grade --unsafe-sandbox); see the module docstring.
+    isolation: str = "local"
+    #: Size of the kernel's writable tmpfs under bubblewrap (work folder, HOME, TMPDIR).
+    disk_bytes: int = 256 << 20
+    #: Largest message the grader accepts from the kernel; a larger one is dropped (and counted).
+    iopub_message_bytes: int = 16 << 20
+    #: Messages the grader queues per channel before the kernel's further messages are dropped.
+    iopub_queue: int = 16
+    #: Messages per notebook the grader processes at all (beyond it they are ignored and counted).
+    iopub_messages: int = 200_000
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -97,12 +123,22 @@ class _Client(NotebookClient):
     (``total_output_chars`` per notebook), only plain-text and image
     outputs, and no widgets or display updates."""
 
-    def __init__(self, nb, km, cell_output_chars: int, total_output_chars: int, **kw):
+    def __init__(self, nb, km, cell_output_chars: int, total_output_chars: int, messages: int, **kw):
         super().__init__(nb, km=km, **kw)
         self.cell_output_chars = cell_output_chars
         self.total_left = total_output_chars
+        self.messages_left = messages
+        self.ignored_messages = 0
         self._used: dict[int, int] = {}
         self.last_reply: dict | None = None
+
+    def process_message(self, msg, cell, cell_index):
+        if msg.get("msg_type") != "status":
+            self.messages_left -= 1
+            if self.messages_left < 0:
+                self.ignored_messages += 1
+                return None
+        return super().process_message(msg, cell, cell_index)
 
     def output(self, outs, msg, display_id, cell_index):
         budget = self.cell_output_chars - self._used.get(cell_index, 0)
@@ -150,30 +186,20 @@ def _content_size(msg: dict) -> int:
     return size
 
 
-@functools.lru_cache(maxsize=None)
 def _kernel_sys_path() -> tuple[str, ...]:
     """sys.path of a fresh interpreter like the kernel's (the dirs imports must list)."""
-    with tempfile.TemporaryDirectory() as empty:
-        env = {"PATH": os.environ.get("PATH", os.defpath), "HOME": empty}
-        out = subprocess.run(
-            [sys.executable, "-c", "import json, sys; print(json.dumps(sys.path))"],
-            cwd=empty, env=env, capture_output=True, text=True, timeout=60, check=True,
-        )
-    return tuple(p for p in json.loads(out.stdout) if p and p != empty)
+    return isolation.interpreter_sys_path(sys.executable)
 
 
-def _write_kernel_spec(root: Path) -> Path:
-    spec_dir = root / "kernelspecs" / _SPEC_NAME
+def _write_kernel_spec(spec_root: Path, argv: list[str], interrupt_mode: str) -> Path:
+    spec_dir = spec_root / _SPEC_NAME
     spec_dir.mkdir(parents=True, exist_ok=True)
-    spec = {
-        "argv": [sys.executable, str(_SANDBOX_SCRIPT), "-f", "{connection_file}"],
-        "display_name": "robotraj grading sandbox",
-        "language": "python",
-    }
+    spec = {"argv": argv, "display_name": "robotraj grading sandbox", "language": "python", "interrupt_mode": interrupt_mode}
     (spec_dir / "kernel.json").write_text(json.dumps(spec))
-    return spec_dir.parent
+    return spec_root
 
 
+@functools.lru_cache(maxsize=None)
 def _matplotlib_cache() -> Path | None:
     try:
         import matplotlib
@@ -185,46 +211,51 @@ def _matplotlib_cache() -> Path | None:
 
 
 class SandboxKernel:
-    """A kernel for one submission, in its own directory under ``run_root``.
+    """A kernel for one submission, with its own folder ``base`` under ``run_root``.
 
-    ``private`` lists paths the kernel must not read (solutions, the grader's
-    output, other submissions); ``run_root`` is private too, except this
-    kernel's own ``work`` (the submission) and ``home`` directories.
+    Under bubblewrap the kernel sees none of ``run_root`` except its channel
+    folder. In the local mode ``private`` lists paths it must not read
+    (solutions, the grader's output, other submissions); ``run_root`` is
+    private too, except this kernel's own ``work`` and ``home`` directories.
     """
 
-    def __init__(self, run_root: Path, submission: Path, limits: Limits, private: list[Path]):
+    def __init__(self, run_root: Path, submission: Path, limits: Limits, private: list[Path],
+                 agent_config: dict | None = None):
         self.limits = limits
+        #: JSON-able settings handed to the agent's ``install`` before any student code runs.
+        self.agent_config = dict(agent_config or {})
         self.run_root = Path(run_root)
-        self.base = Path(tempfile.mkdtemp(prefix="kernel-", dir=self.run_root))
+        self.base = Path(tempfile.mkdtemp(prefix="k-", dir=self.run_root))  # short: socket paths are limited
+        self.bubblewrap = limits.isolation == "bubblewrap"
+        self.submission_name = Path(submission).name
+        self.submission_bytes = Path(submission).read_bytes()
+        self.uid = isolation.kernel_uid() if self.bubblewrap else None
         self.work = self.base / "work"
         self.home = self.base / "home"
-        self.work.mkdir()
-        self.home.mkdir()
-        shutil.copyfile(submission, self.work / submission.name)
+        if not self.bubblewrap:
+            self.work.mkdir()
+            self.home.mkdir()
+            (self.work / self.submission_name).write_bytes(self.submission_bytes)
         self.private = [str(Path(p).resolve()) for p in private] + [str(self.run_root.resolve())]
         self.km: AsyncKernelManager | None = None
         self.kc = None
         self.client: _Client | None = None
+        self.context: zmq.asyncio.Context | None = None
         self.history: list[str] = []  # sources of the cells that ran to the end, for replay
         self.restarts = 0
         self.dead_reason: str | None = None
         self.sandbox_report: dict = {}
+        self.isolation_report: dict = {}
+        self.dropped_messages = {"oversize": 0, "over_count": 0}
+        self._monitors: list = []
         self._log = None
-        self._spec_dir = self.run_root / "kernelspecs"
-        if not (self._spec_dir / _SPEC_NAME / "kernel.json").exists():
-            _write_kernel_spec(self.run_root)
+        self.channels: Path | None = None
 
     # --- lifecycle ---------------------------------------------------------------------
-    def _env(self) -> dict[str, str]:
-        home = self.home
-        for sub in ("tmp", ".ipython", ".matplotlib", ".jupyter"):
-            (home / sub).mkdir(exist_ok=True)
-        cache = _matplotlib_cache()
-        if cache is not None:
-            for font_list in cache.glob("fontlist-*.json"):
-                shutil.copyfile(font_list, home / ".matplotlib" / font_list.name)
+    def _inner_config(self, report: Path) -> dict:
+        """Settings for _sandbox.py, the last step before ipykernel."""
         lim = self.limits
-        config = {
+        return {
             "python": sys.executable,
             "limits": {
                 "memory_bytes": lim.memory_bytes,
@@ -233,16 +264,25 @@ class SandboxKernel:
                 "open_files": lim.open_files,
                 "processes": lim.processes,
             },
-            "landlock": lim.sandbox,
+            "drop_to_uid": self.uid,
+            "landlock": lim.sandbox and not self.bubblewrap,
             "no_fork": lim.sandbox,
             "private": self.private,
-            "writable": [str(self.work), str(self.home)],
+            "writable": [str(self.work), str(self.home), str(self.channels)],
             "import_dirs": list(_kernel_sys_path()),
-            "report": str(home / "sandbox.json"),
+            "report": str(report),
         }
-        return {
+
+    def _local_env(self) -> dict[str, str]:
+        home = self.home
+        for sub in ("tmp", ".ipython", ".matplotlib", ".jupyter"):
+            (home / sub).mkdir(exist_ok=True)
+        cache = _matplotlib_cache()
+        if cache is not None:
+            for font_list in cache.glob("fontlist-*.json"):
+                shutil.copyfile(font_list, home / ".matplotlib" / font_list.name)
+        env = {
             "PATH": os.environ.get("PATH", os.defpath),
-            "LANG": "C.UTF-8",
             "HOME": str(home),
             "TMPDIR": str(home / "tmp"),
             "IPYTHONDIR": str(home / ".ipython"),
@@ -250,35 +290,153 @@ class SandboxKernel:
             "JUPYTER_CONFIG_DIR": str(home / ".jupyter"),
             "JUPYTER_DATA_DIR": str(home / ".jupyter"),
             "JUPYTER_RUNTIME_DIR": str(home / ".jupyter"),
-            "JUPYTER_PLATFORM_DIRS": "1",
-            "PYDEVD_DISABLE_FILE_VALIDATION": "1",
-            "OPENBLAS_NUM_THREADS": "1",
-            "OMP_NUM_THREADS": "1",
-            "MKL_NUM_THREADS": "1",
-            "ROBOTRAJ_GRADING": "1",
-            "ROBOTRAJ_SANDBOX": json.dumps(config),
         }
+        if sys.platform == "win32" and "SYSTEMROOT" in os.environ:
+            env["SYSTEMROOT"] = os.environ["SYSTEMROOT"]  # Windows' sockets need it
+        env = isolation.kernel_environment(env)
+        env["ROBOTRAJ_SANDBOX"] = json.dumps(self._inner_config(self.home / "sandbox.json"))
+        return env
+
+    def _new_channels(self) -> None:
+        """A fresh channel folder (sockets and connection file) readable by this kernel only.
+
+        It sits right in the run folder with a short name: a Unix socket's
+        path must stay under 108 bytes.
+        """
+        self._drop_channels()
+        while True:
+            candidate = self.run_root / f"c{secrets.token_hex(3)}"
+            try:
+                candidate.mkdir(mode=0o700)
+                break
+            except FileExistsError:
+                continue
+        self.channels = candidate
+        if self.uid is not None:
+            os.chown(self.channels, self.uid, self.uid)
+        os.chmod(self.channels, 0o700)
+
+    def _kernel_manager(self, spec_root: Path) -> AsyncKernelManager:
+        ipc = sys.platform != "win32"
+        settings = {"transport": "ipc", "ip": str(self.channels / "s")} if ipc else {}
+        km = AsyncKernelManager(
+            kernel_name=_SPEC_NAME, kernel_spec_manager=KernelSpecManager(kernel_dirs=[str(spec_root)]),
+            connection_file=str(self.channels / "connection.json"), context=self.context, **settings,
+        )
+        km.write_connection_file()
+        if self.uid is not None:
+            os.chown(km.connection_file, self.uid, self.uid)
+        return km
+
+    def _bounded_context(self) -> zmq.asyncio.Context:
+        """A zmq context whose sockets refuse oversized messages and queue few."""
+        ctx = zmq.asyncio.Context()
+        ctx.setsockopt(zmq.MAXMSGSIZE, int(self.limits.iopub_message_bytes))
+        ctx.setsockopt(zmq.RCVHWM, int(self.limits.iopub_queue))
+        ctx.setsockopt(zmq.LINGER, 0)
+        return ctx
+
+    async def _launch(self) -> None:
+        spec_root = self.base / "spec"
+        report_file = self.channels / "sandbox.json"
+        if not self.bubblewrap:
+            _write_kernel_spec(spec_root, [sys.executable, str(_SANDBOX_SCRIPT), "-f", "{connection_file}"], "signal")
+            self.km = self._kernel_manager(spec_root)
+            await self.km.start_kernel(cwd=str(self.work), env=self._local_env(), stdout=self._log, stderr=self._log)
+            self.isolation_report = self._local_report()
+            return
+        env = isolation.kernel_environment({"ROBOTRAJ_SANDBOX": json.dumps(self._inner_config(report_file))})
+        fonts = []
+        cache = _matplotlib_cache()
+        if cache is not None:
+            fonts = [(str(f), f"{isolation.HOME_DIR}/.matplotlib/{f.name}") for f in cache.glob("fontlist-*.json")]
+        data = os.memfd_create("submission", 0)
+        try:
+            os.write(data, self.submission_bytes)
+            os.lseek(data, 0, os.SEEK_SET)
+            launch = isolation.bwrap_command(
+                kernel_argv=[sys.executable, str(_SANDBOX_SCRIPT), "-f", "{connection_file}"],
+                channel_dir=str(self.channels), submission_fd=data, submission_name=self.submission_name,
+                disk_bytes=self.limits.disk_bytes, env=env, uid=self.uid, extra_ro=fonts,
+            )
+            _write_kernel_spec(spec_root, launch.argv, "message")
+            self.km = self._kernel_manager(spec_root)
+            await self.km.start_kernel(cwd=str(self.base), env={"PATH": os.defpath}, stdout=self._log, stderr=self._log,
+                                       pass_fds=launch.pass_fds)
+        finally:
+            os.close(data)
+        self.isolation_report = dict(launch.report, bwrap_version=isolation.bwrap_version())
+
+    def _local_report(self) -> dict:
+        if self.limits.sandbox:
+            return {"mode": "local", "namespaces": [], "network": "the host's",
+                    "filesystem": "the host's, narrowed by Landlock where available", "environment": "built from scratch"}
+        return {"mode": "none", "namespaces": [], "network": "the host's", "filesystem": "the host's"}
+
+    def _watch_for_drops(self) -> None:
+        """Count, and recover from, the connections zmq closes over a message above ``iopub_message_bytes``.
+
+        zmq drops such a connection and does not reconnect it by itself, so a
+        watcher per channel connects again at once: the oversized message is
+        lost (with what arrived while reconnecting), the channel is not.
+        """
+        self._monitors = []
+        for channel in (self.kc.iopub_channel, self.kc.shell_channel):
+            try:
+                monitor = channel.socket.get_monitor_socket(zmq.EVENT_DISCONNECTED)
+            except (zmq.ZMQError, AttributeError):
+                continue
+            task = asyncio.ensure_future(self._reconnect_on_drop(channel.socket, monitor))
+            self._monitors.append((monitor, task))
+
+    async def _reconnect_on_drop(self, socket, monitor) -> None:
+        from zmq.utils.monitor import parse_monitor_message
+
+        while True:
+            try:
+                event = parse_monitor_message(await monitor.recv_multipart())
+            except (zmq.ZMQError, asyncio.CancelledError):
+                return
+            if self.km is None or not await self.km.is_alive():
+                return  # the kernel ended: not a drop
+            self.dropped_messages["oversize"] += 1
+            endpoint = event["endpoint"].decode()
+            try:
+                socket.disconnect(endpoint)
+            except zmq.ZMQError:
+                pass
+            socket.connect(endpoint)
+
+    def message_report(self) -> dict:
+        """The message bounds and what they dropped, for the report."""
+        ignored = self.client.ignored_messages if self.client is not None else 0
+        return {"max_bytes": self.limits.iopub_message_bytes, "queue": self.limits.iopub_queue,
+                "per_notebook": self.limits.iopub_messages, "dropped_oversize": self.dropped_messages["oversize"],
+                "ignored_over_count": ignored}
 
     async def start(self) -> None:
-        ksm = KernelSpecManager(kernel_dirs=[str(self._spec_dir)])
-        self.km = AsyncKernelManager(
-            kernel_name=_SPEC_NAME, kernel_spec_manager=ksm, connection_file=str(self.home / f"kernel-{secrets.token_hex(4)}.json")
-        )
         if self._log is None:
-            self._log = open(self.home.parent / "kernel.log", "ab")  # noqa: SIM115 - closed in stop()
+            self._log = open(self.base / "kernel.log", "ab")  # noqa: SIM115 - closed in close()
+        if self.context is None:
+            self.context = self._bounded_context()
+        self._new_channels()
         try:
-            await self.km.start_kernel(cwd=str(self.work), env=self._env(), stdout=self._log, stderr=self._log)
-            self.kc = self.km.client()
+            await self._launch()
+            self.kc = self.km.client(context=self.context)
             self.kc.start_channels()
             await self.kc.wait_for_ready(timeout=self.limits.startup_timeout)
         except Exception as exc:  # noqa: BLE001 - reported, the run goes on
             raise StudentError(f"the kernel did not start ({type(exc).__name__}: {exc}); see the kernel log") from None
+        self._watch_for_drops()
+        report = (self.channels if self.bubblewrap else self.home) / "sandbox.json"
         try:
-            self.sandbox_report = json.loads((self.home / "sandbox.json").read_text())
+            self.sandbox_report = json.loads(report.read_text()[:100_000])
         except (OSError, ValueError):
             self.sandbox_report = {}
+        self.isolation_report["inner"] = self.sandbox_report
         self.client = _Client(
             nbformat.v4.new_notebook(), self.km, self.limits.cell_output_chars, self.limits.total_output_chars,
+            self.limits.iopub_messages,
             timeout=int(math.ceil(self.limits.cell_timeout)), allow_errors=True, interrupt_on_timeout=True,
             error_on_timeout={"ename": _TIMEOUT_ENAME, "evalue": "time limit", "traceback": []},
             iopub_timeout=2, shell_timeout_interval=1, record_timing=False,
@@ -295,7 +453,7 @@ class SandboxKernel:
             "import sys as __s, types as __t\n"
             "__m = __t.ModuleType('_robotraj_rpc')\n"
             f"exec(compile({_RPC_SOURCE!r}, '<robotraj_rpc>', 'exec'), __m.__dict__)\n"
-            "__m.install()\n"
+            f"__m.install({json.dumps(self.agent_config)!r})\n"
             "__s.modules['_robotraj_rpc'] = __m\n"
             "del __s, __t, __m\n"
         )
@@ -305,6 +463,10 @@ class SandboxKernel:
             raise StudentError("the grader's agent could not be installed in the kernel")
 
     async def stop(self) -> None:
+        for monitor, task in self._monitors:
+            task.cancel()
+            monitor.close(linger=0)
+        self._monitors = []
         if self.kc is not None:
             self.kc.stop_channels()
             self.kc = None
@@ -315,12 +477,22 @@ class SandboxKernel:
                 pass
             self.km = None
 
+    def _drop_channels(self) -> None:
+        if getattr(self, "channels", None) is not None:
+            shutil.rmtree(self.channels, ignore_errors=True)
+            self.channels = None
+
     async def close(self) -> None:
         await self.stop()
+        self._drop_channels()
         if self._log is not None:
             self._log.close()
             self._log = None
-        shutil.rmtree(self.base, ignore_errors=True)
+        if self.context is not None:
+            self.context.destroy(linger=0)
+            self.context = None
+        if not os.environ.get("ROBOTRAJ_KEEP_KERNEL_DIRS"):
+            shutil.rmtree(self.base, ignore_errors=True)
 
     async def _restart(self, why: str, deadline: float) -> None:
         """New kernel, then replay the cells that ran before (their outputs are not kept)."""
@@ -356,8 +528,12 @@ class SandboxKernel:
         self.client.timeout = max(1, int(math.ceil(min(self.limits.cell_timeout, remaining))))
         self.client.last_reply = None
         self.client._used.pop(index, None)
+        drops_before = self.dropped_messages["oversize"]
         try:
             await self.client.async_execute_cell(cell, index, store_history=True)
+            if self.dropped_messages["oversize"] > drops_before:
+                note = f"\n[grader: a message over {self.limits.iopub_message_bytes:,} bytes was dropped]\n"
+                cell.outputs.append(nbformat.v4.new_output("stream", name="stderr", text=note))
         except DeadKernelError:
             await self._restart("the kernel died", deadline)
             return CellOutcome(index, "crashed", "the kernel died while running this cell; it was restarted and the cells before it were run again")
@@ -434,6 +610,11 @@ class SandboxKernel:
             if msg["parent_header"].get("msg_id") != msg_id:
                 continue
             kind, content = msg["msg_type"], msg["content"]
+            if kind != "status":
+                self.client.messages_left -= 1
+                if self.client.messages_left < 0:
+                    self.client.ignored_messages += 1
+                    continue
             if kind == "display_data" and mimetype in (content.get("data") or {}):
                 replies += 1
                 reply = content["data"][mimetype]
@@ -463,9 +644,3 @@ class SandboxKernel:
                 await self._shell_reply(msg_id, 1.0)
                 return
         await self._restart("a request ignored the interrupt", deadline)
-
-
-def new_run_root() -> Path:
-    """A private directory for one grading run (kernel specs and kernel dirs)."""
-    return Path(tempfile.mkdtemp(prefix="robotraj-grading-"))
-

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import nbformat
 
-from . import wire
+from . import forbid, wire
 from .authoring import Assignment, Question, collect_tests, is_test_cell
 from .kernel import CellOutcome, Limits, SandboxKernel
 from .static import forbid_reasons
@@ -63,7 +63,8 @@ class SubmissionResult:
     questions: list[QuestionResult] = field(default_factory=list)
     cells: list[dict] = field(default_factory=list)
     kernel_restarts: int = 0
-    sandbox: dict = field(default_factory=dict)
+    sandbox: dict = field(default_factory=dict)  # the layers _sandbox.py applied inside
+    isolation: dict = field(default_factory=dict)  # everything that isolated the kernel (isolation.py)
     grader_errors: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     seconds: float = 0.0
@@ -73,22 +74,49 @@ class SubmissionResult:
 
 
 class KernelStudent(Student):
-    """The student's kernel as seen by a test running in a worker thread."""
+    """The student's kernel as seen by a test running in a worker thread.
 
-    def __init__(self, kernel: SandboxKernel, loop: asyncio.AbstractEventLoop, test_deadline: float, deadline: float):
+    With ``forbid`` (the question's forbidden modules) every request is
+    watched in the kernel (see ``forbid.py``); a verdict of forbidden use, or a
+    reply the watcher did not sign, is kept in :attr:`forbidden` and fails the
+    request, and the grader then gives the whole question 0.
+    """
+
+    def __init__(self, kernel: SandboxKernel, loop: asyncio.AbstractEventLoop, test_deadline: float, deadline: float,
+                 forbid: tuple[str, ...] = ()):
         self.kernel, self.loop = kernel, loop
         self.test_deadline, self.deadline = test_deadline, deadline
+        key = getattr(kernel, "agent_config", {}).get("key")
+        self.forbid = tuple(forbid) if forbid and key else ()
+        self.key = key
+        self.forbidden: str | None = None
 
     def _request(self, kind, name, args, kwargs):
         try:
             request = wire.plain_request(kind, name, args, kwargs, self.kernel.limits.reply_items)
         except (TypeError, ValueError) as exc:
             raise RuntimeError(f"test bug: {exc}") from None
+        if self.forbid:
+            request = forbid.watch_request(request, self.forbid)
         remaining = self.test_deadline - time.monotonic()
         if remaining <= 0:
             raise StudentError("the test's time limit was reached")
         future = asyncio.run_coroutine_threadsafe(self.kernel.request(request, remaining, self.deadline), self.loop)
-        return future.result()
+        if not self.forbid:
+            return future.result()
+        try:
+            reply = future.result()
+        except StudentError as exc:
+            if self.forbidden is None and str(exc) == "the kernel sent a malformed answer":
+                self.forbidden = f"the grader's watcher could not confirm that the answer does not use {', '.join(self.forbid)}"
+            raise
+        try:
+            body = forbid.check_reply(reply, request, self.key)
+        except forbid.ForbiddenUse as exc:
+            if self.forbidden is None:
+                self.forbidden = str(exc)
+            raise StudentError(str(exc)) from None
+        return wire.decode_reply(body, self.kernel.limits.reply_chars)
 
 
 def _rng(seed: int, qid: str, test_name: str) -> np.random.Generator:
@@ -134,9 +162,12 @@ async def _grade_question(question: Question, tests, kernel: SandboxKernel, resu
             if reason is not None:
                 tr.message = "not run: " + reason
                 continue
+            if qr.forbidden is not None:
+                tr.message = "not run: " + qr.forbidden
+                continue
             start = time.monotonic()
             test_limit = spec.timeout or limits.test_timeout
-            student = KernelStudent(kernel, loop, start + test_limit, deadline)
+            student = KernelStudent(kernel, loop, start + test_limit, deadline, question.forbid)
             future = loop.run_in_executor(pool, _run_test, spec, student, _rng(seed, question.id, spec.name))
             try:
                 # Requests stop at the test's limit; this only guards against a test that hangs by itself.
@@ -151,6 +182,12 @@ async def _grade_question(question: Question, tests, kernel: SandboxKernel, resu
             tr.message = message
             if error:
                 result.grader_errors.append(error)
+            if student.forbidden is not None:
+                # Caught at run time: the whole question earns nothing, tests already passed included.
+                qr.forbidden = student.forbidden
+                for done in qr.tests:
+                    done.points, done.passed = 0.0, False
+                    done.message = "not counted: " + student.forbidden if done is not tr else student.forbidden
     finally:
         pool.shutdown(wait=False)
     qr.points = round(sum(t.points for t in qr.tests), 6)
@@ -164,7 +201,7 @@ def read_submission(path: Path):
     if not isinstance(nb.get("cells"), list):
         raise ValueError("it has no list of cells")
     for cell in nb.cells:
-        if not isinstance(cell.get("source", ""), str) or not isinstance(cell.get("metadata", {}), dict):
+        if not isinstance(cell, dict) or not isinstance(cell.get("source"), str) or not isinstance(cell.get("metadata", {}), dict):
             raise ValueError("a cell is malformed")
     return nb
 
@@ -203,15 +240,17 @@ async def grade_notebook(
     cells = _code_cells(nb)
     sources = [(i, nb.cells[i].source) for i in cells]
     reasons = {q.id: forbid_reasons(sources, q.forbid) if q.forbid else None for q in assignment.questions}
-    kernel = SandboxKernel(run_root, submission, limits, private)
+    kernel = SandboxKernel(run_root, submission, limits, private, agent_config=forbid.agent_config(assignment.questions))
     try:
         try:
             await kernel.start()
         except StudentError as exc:
             result.grader_errors.append(str(exc))
+            result.isolation = kernel.isolation_report
             result.questions = [_zero(q, all_tests[q.id], str(exc)) for q in assignment.questions]
             return result, nb
         result.sandbox = kernel.sandbox_report
+        result.isolation = kernel.isolation_report
         for index in cells:
             outcome: CellOutcome = await kernel.run_cell(nb, index, deadline)
             if outcome.status != "ok":
@@ -219,6 +258,7 @@ async def grade_notebook(
         for q in assignment.questions:
             result.questions.append(await _grade_question(q, all_tests[q.id], kernel, result, seed, deadline, limits, reasons[q.id]))
         result.kernel_restarts = kernel.restarts
+        result.isolation = dict(kernel.isolation_report, messages=kernel.message_report())
     except Exception as exc:  # noqa: BLE001 - a grader bug must not stop the run
         result.grader_errors.append(f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}")
         done = {qr.id for qr in result.questions}

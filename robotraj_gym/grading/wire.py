@@ -145,6 +145,14 @@ def decode_reply(text: Any, max_chars: int = MAX_REPLY_CHARS) -> Any:
         reply = json.loads(text, parse_constant=_refuse_constant)
     except (ValueError, RecursionError):
         raise StudentError("the kernel sent a malformed answer") from None
+    if isinstance(reply, dict) and set(reply) == {"watched", "forbidden", "watch"}:
+        # The kernel's forbid watcher wraps the answer with its signed verdict;
+        # forbid.check_reply verifies it, then the answer is decoded like any other.
+        from .forbid import Watched
+
+        if not all(isinstance(reply[k], str) for k in reply):
+            raise StudentError("the kernel sent a malformed answer")
+        return Watched(reply["watched"], reply["forbidden"], reply["watch"])
     if not isinstance(reply, dict) or not isinstance(reply.get("ok"), bool):
         raise StudentError("the kernel sent a malformed answer")
     if not reply["ok"]:
