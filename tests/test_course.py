@@ -79,6 +79,10 @@ def test_ungraded_notebook_runs_headless(name, tmp_path):
     nb = nbformat.read(SOLUTIONS / f"{name}.ipynb", as_version=4)
     km = KernelManager(kernel_name="python3")
     km.kernel_spec.argv[0] = sys.executable  # this interpreter's packages, whatever "python" is on PATH
-    NotebookClient(nb, km=km, timeout=600, resources={"metadata": {"path": str(tmp_path)}}).execute()
+    try:
+        NotebookClient(nb, km=km, timeout=600, resources={"metadata": {"path": str(tmp_path)}}).execute()
+    finally:
+        if km.has_kernel:
+            km.shutdown_kernel(now=True)  # nbclient leaves a kernel it was handed running
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors

@@ -141,6 +141,8 @@ class ProcessWatch:
     def __init__(self, root: int, interval: float = 0.25):
         self.root, self.interval = root, interval
         self.seen: dict[tuple[int, str], str] = {}
+        table = _proc_table()  # descendants from before the run (other tests' helpers) are not the run's
+        self.before = {(pid, table[pid][1]) for pid in _descendants(root, table)}
         self.worker_peak_kib = 0
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -150,6 +152,8 @@ class ProcessWatch:
         table = _proc_table()
         for pid in _descendants(self.root, table):
             _, start, cmdline = table[pid]
+            if (pid, start) in self.before:
+                continue
             self.seen[(pid, start)] = cmdline
             if "robotraj_gym.grading.batch" in cmdline:
                 try:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from robotraj_gym.grading import _kernel_rpc, testing, wire
+from robotraj_gym.grading.kernel import Limits
 from robotraj_gym.grading.static import forbid_reasons
 from robotraj_gym.grading.testing import StudentError, assert_close, assert_equal
 
@@ -157,3 +158,29 @@ def test_notebook_limits_reach_the_grader_and_the_release(tmp_path):
     nbformat.write(nb, path)
     with pytest.raises(AuthoringError, match="robotraj.limits"):
         load_assignment(path)
+
+
+
+def test_a_test_bug_is_the_graders_error_and_a_raised_runtime_error_the_tests():
+    """A request the grader cannot send is an authoring mistake (TestBugError, a grader error),
+    recognised by its type; any other exception of a test fails only that test."""
+    from types import SimpleNamespace
+
+    from robotraj_gym.grading import runner
+    from robotraj_gym.grading.testing import TestSpec
+
+    kernel = SimpleNamespace(limits=Limits())  # never reached: the request fails before it is sent
+    student = runner.KernelStudent(kernel, None, test_deadline=0.0, deadline=0.0)
+
+    def asks_for_an_object(student):
+        student.call("f", object())
+
+    def raises_runtime_error(student):
+        raise RuntimeError("test bug: only the type decides, not this text")
+
+    bug = TestSpec(name="bug", points=1, func=asks_for_an_object, params=("student",))
+    fraction, message, error = runner._run_test(bug, student, None)
+    assert fraction == 0 and message.startswith("test bug:") and error and "cannot send" in error
+    other = TestSpec(name="other", points=1, func=raises_runtime_error, params=("student",))
+    fraction, message, error = runner._run_test(other, student, None)
+    assert fraction == 0 and error is None and "the test raised RuntimeError" in message

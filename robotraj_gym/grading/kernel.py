@@ -129,25 +129,32 @@ class _Client(NotebookClient):
         self.total_left = total_output_chars
         self.messages_left = messages
         self.ignored_messages = 0
-        self._used: dict[int, int] = {}
+        self.used_chars: dict[int, int] = {}
         self.last_reply: dict | None = None
 
     def process_message(self, msg, cell, cell_index):
-        if msg.get("msg_type") != "status":
+        kind = msg.get("msg_type")
+        if kind != "status":
             self.messages_left -= 1
             if self.messages_left < 0:
                 self.ignored_messages += 1
                 return None
+        if kind == "update_display_data":
+            return None  # outputs are kept as first shown: no later message may rewrite them
+        content = msg.get("content")
+        if isinstance(content, dict) and content.get("transient"):
+            # Without display ids nothing can refer back to an output (nbclient then tracks none).
+            msg = dict(msg, content=dict(content, transient=None))
         return super().process_message(msg, cell, cell_index)
 
     def output(self, outs, msg, display_id, cell_index):
-        budget = self.cell_output_chars - self._used.get(cell_index, 0)
+        budget = self.cell_output_chars - self.used_chars.get(cell_index, 0)
         if budget < 0:
             return None  # already truncated
         size = _content_size(msg)
         if size > min(budget, self.total_left):
             budget = max(0, min(budget, self.total_left))
-            self._used[cell_index] = self.cell_output_chars + 1
+            self.used_chars[cell_index] = self.cell_output_chars + 1
             self.total_left -= budget
             if msg["msg_type"] == "stream":
                 text = msg["content"].get("text", "")[:budget]
@@ -158,7 +165,7 @@ class _Client(NotebookClient):
                 )
             )
             return None
-        self._used[cell_index] = self.cell_output_chars - budget + size
+        self.used_chars[cell_index] = self.cell_output_chars - budget + size
         self.total_left -= size
         out = super().output(outs, msg, None, cell_index)
         if out is not None and "data" in out:
@@ -170,10 +177,7 @@ class _Client(NotebookClient):
         return out
 
     def handle_comm_msg(self, outs, msg, cell_index):
-        return None
-
-    def _update_display_id(self, display_id, msg):
-        return None
+        return None  # widgets are not graded and not shown
 
 
 def _content_size(msg: dict) -> int:
@@ -527,7 +531,7 @@ class SandboxKernel:
         self.client.nb = nb
         self.client.timeout = max(1, int(math.ceil(min(self.limits.cell_timeout, remaining))))
         self.client.last_reply = None
-        self.client._used.pop(index, None)
+        self.client.used_chars.pop(index, None)
         drops_before = self.dropped_messages["oversize"]
         try:
             await self.client.async_execute_cell(cell, index, store_history=True)

@@ -25,7 +25,7 @@ from . import forbid, wire
 from .authoring import Assignment, Question, collect_tests, is_test_cell
 from .kernel import CellOutcome, Limits, SandboxKernel
 from .static import forbid_reasons
-from .testing import Student, StudentError, TestSpec
+from .testing import Student, StudentError, TestBugError, TestSpec
 
 #: Largest submission file the grader opens.
 MAX_NOTEBOOK_BYTES = 20 << 20
@@ -95,7 +95,7 @@ class KernelStudent(Student):
         try:
             request = wire.plain_request(kind, name, args, kwargs, self.kernel.limits.reply_items)
         except (TypeError, ValueError) as exc:
-            raise RuntimeError(f"test bug: {exc}") from None
+            raise TestBugError(f"test bug: {exc}") from None
         if self.forbid:
             request = forbid.watch_request(request, self.forbid)
         remaining = self.test_deadline - time.monotonic()
@@ -137,10 +137,8 @@ def _run_test(spec: TestSpec, student: Student, rng: np.random.Generator) -> tup
         return 0.0, _short(str(exc) or "an assertion failed"), None
     except StudentError as exc:
         return 0.0, _short(str(exc)), None
-    except RuntimeError as exc:
-        if str(exc).startswith("test bug:"):
-            return 0.0, str(exc), f"test {spec.name}: {exc}"
-        return 0.0, _short(f"the test raised RuntimeError: {exc}"), None
+    except TestBugError as exc:
+        return 0.0, str(exc), f"test {spec.name}: {exc}"
     except Exception as exc:  # noqa: BLE001 - e.g. a string where a number was expected
         return 0.0, _short(f"the test raised {type(exc).__name__}: {exc}"), None
     if outcome is None:

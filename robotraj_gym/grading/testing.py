@@ -58,6 +58,14 @@ class StudentError(Exception):
     plain data). The test that made the request fails with this message."""
 
 
+class TestBugError(Exception):
+    """A test asked for something the grader cannot send (e.g. an input that
+    is not plain data): the instructor's mistake, reported as a grader error,
+    never as the student's."""
+
+    __test__ = False  # not a pytest test class, despite the name
+
+
 @dataclass
 class TestSpec:
     """One test function of a question, as collected from a test cell."""
