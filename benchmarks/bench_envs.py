@@ -37,7 +37,7 @@ from _timing import compare, markdown_table  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 
-import robotraj_gym  # noqa: E402,F401 - registers the ids
+import robotraj_gym.envs  # noqa: E402,F401 - registers the ids
 from robotraj_gym.sim import setpoints  # noqa: E402
 
 

@@ -1,4 +1,13 @@
-"""robotraj-gym: trajectory planning for robot arms, as a Gymnasium gym and a course kit."""
+"""robotraj-gym: trajectory planning for robot arms, as a Gymnasium gym and a course kit.
+
+Importing the package is cheap: it loads numpy and nothing of Gymnasium,
+PyBullet or matplotlib. The ``RoboTraj/...`` env ids are registered by
+``import robotraj_gym.envs``; when Gymnasium is already imported (``import
+gymnasium as gym`` above ``import robotraj_gym``), importing this package
+registers them as well, so ``gym.make("RoboTraj/ViaPoint2R-v0")`` works.
+"""
+
+import sys as _sys
 
 import numpy as _np
 
@@ -17,4 +26,5 @@ def rad(degrees):
 
 __all__ = ["deg", "rad", "__version__"]
 
-from . import envs as _envs  # noqa: E402,F401 - importing it registers the RoboTraj/... ids
+if "gymnasium" in _sys.modules:  # registering costs nothing more once Gymnasium is loaded
+    from . import envs as _envs  # noqa: E402,F401 - importing it registers the RoboTraj/... ids

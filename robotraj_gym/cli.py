@@ -1,21 +1,24 @@
 """The ``robotraj`` command. It only parses arguments and calls library functions.
 
 Each subcommand is one ``_add_<name>(subparsers)`` function that declares
-its arguments and sets ``handler``; ``_COMMANDS`` lists them.
+its arguments and sets ``handler``; ``_COMMANDS`` lists them. A handler
+imports the layer it calls when it runs, so that each command loads only
+what it needs (``robotraj grade`` never loads Gymnasium, PyBullet or
+matplotlib; ``robotraj --help`` loads none of them).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
+from . import __version__
+
 
 def _figure(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")  # headless: figures are written, never shown
-    from .plotting import UnknownFigureError, list_figures, save_figure
+    from .apps.figures import UnknownFigureError, list_figures, save_figure  # lazy: matplotlib, and PyBullet for 7.10
 
     if args.list or not args.name:
         for name, description in list_figures():
@@ -40,7 +43,7 @@ def _add_figure(sub) -> None:
 
 
 def _release(args: argparse.Namespace) -> int:
-    from .grading import AuthoringError, release
+    from .grading import AuthoringError, release  # lazy: nbformat and the course extra
 
     try:
         status = release(args.solutions_dir, args.assignments_dir, check=args.check)
@@ -93,7 +96,7 @@ def _add_limit_options(p) -> None:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from .grading import AuthoringError, check
+    from .grading import AuthoringError, check  # lazy: nbclient and the course extra
 
     try:
         result = check(args.notebook, overrides=_limit_overrides(args))
@@ -123,7 +126,7 @@ def _add_check(sub) -> None:
 
 
 def _grade(args: argparse.Namespace) -> int:
-    from .grading import AuthoringError, SandboxUnavailableError, find_solution, grade
+    from .grading import AuthoringError, SandboxUnavailableError, find_solution, grade  # lazy: the course extra
 
     try:
         solution = find_solution(args.assignment, args.solutions)
@@ -163,10 +166,7 @@ _DEMOS = ("example-7.1", "agent")
 
 
 def _demo(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")  # the figure is written; the GUI is PyBullet's own window
-    from .sim import GuiUnavailableError
+    from .sim import GuiUnavailableError  # lazy: PyBullet
 
     out = Path(args.out) if args.out else Path("figures") / f"demo-{args.name}.png"
     if args.name != "agent" and (args.model or args.episodes is not None or not args.physics):
@@ -180,11 +180,11 @@ def _demo(args: argparse.Namespace) -> int:
             if not Path(args.model).is_file():
                 print(f"robotraj demo agent: no model at {args.model}", file=sys.stderr)
                 return 2
-            from .rl.demo import agent_demo
+            from .apps.agent_demo import agent_demo  # lazy: stable-baselines3 (the rl extra) and matplotlib
 
             agent_demo(args.model, out=out, gif=args.gif, gui=args.gui, episodes=args.episodes or 3, seed=args.seed, physics=args.physics)
         else:
-            from .sim.demo import run_demo
+            from .apps.sim_demo import run_demo  # lazy: matplotlib
 
             run_demo(args.name, out=out, gif=args.gif, gui=args.gui)
     except GuiUnavailableError as exc:
@@ -207,8 +207,6 @@ def _add_demo(sub) -> None:
 
 
 def _json_object(text: str) -> dict:
-    import json
-
     try:
         value = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -219,7 +217,8 @@ def _json_object(text: str) -> dict:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from .rl import TrainConfig, train
+    from .apps.training import train  # lazy: Gymnasium, PyBullet, stable-baselines3 (the rl extra)
+    from .rl import TrainConfig  # lazy: Gymnasium and PyBullet
 
     config = TrainConfig(
         env_id=args.env,
@@ -260,9 +259,7 @@ def _add_train(sub) -> None:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    import json
-
-    from .rl import evaluate_baseline, evaluate_model
+    from .rl import evaluate_baseline, evaluate_model  # lazy: Gymnasium, PyBullet, stable-baselines3
 
     if (args.model is None) == (args.baseline is None):
         print("robotraj evaluate: give exactly one of --model PATH or --baseline NAME", file=sys.stderr)
@@ -295,8 +292,6 @@ _COMMANDS = (_add_figure, _add_release, _add_check, _add_grade, _add_demo, _add_
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
-
     parser = argparse.ArgumentParser(
         prog="robotraj",
         description="Trajectory planning for robot arms: chapter figures, simulation demos, RL training, graded notebooks.",

@@ -10,8 +10,6 @@ exactly its own hazard.
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -272,16 +270,10 @@ def test_zero_length_move_stands_still():
     assert held.duration == 0.5 and np.ptp(held.joints.q, axis=0).max() < 1e-12
 
 
-def test_planning_stays_free_of_pybullet_and_robots():
-    code = "import sys, robotraj_gym.planning; print('pybullet' in sys.modules, 'robotraj_gym.robots' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["False", "False"]
-
-
 # ----------------------------------------------------------------- figures
 @pytest.mark.parametrize("name", ["7.1", "7.2", "7.3", "7.4"])
 def test_cartesian_figures_draw_headless(name, tmp_path):
-    from robotraj_gym.plotting import save_figure
+    from robotraj_gym.apps.figures import save_figure
 
     path = save_figure(name, tmp_path / f"{name}.png", dpi=50)
     assert path.stat().st_size > 10_000

@@ -10,7 +10,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-import robotraj_gym  # noqa: F401 - registers the ids
+import robotraj_gym.envs  # noqa: F401 - registers the ids
 from robotraj_gym.envs import ENV_IDS
 from robotraj_gym.envs._planar import link_clearance
 from robotraj_gym.sim import ExecutionLog

@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import robotraj_gym  # noqa: F401 - registers the ids
+import robotraj_gym.envs  # noqa: F401 - registers the ids
 
 # (id, kwargs, steps): mostly the fast kinematic mode, some physics and arm steps.
 PLAN = [

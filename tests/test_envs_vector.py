@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
-import robotraj_gym  # noqa: F401 - registers the ids
+import robotraj_gym.envs  # noqa: F401 - registers the ids
 
 # "module:id" ids: a worker started by forkserver imports the package itself.
 FAST = {
@@ -63,7 +63,7 @@ _EPISODES = """
 import json, sys
 import gymnasium as gym
 import numpy as np
-import robotraj_gym
+import robotraj_gym.envs
 
 def trace(env_id, kwargs, seeds):
     env = gym.make(env_id, **kwargs)

@@ -7,7 +7,8 @@ from PIL import Image
 from robotraj_gym.chapter import EXAMPLE_7_1, FIG_7_6
 from robotraj_gym.cli import main
 from robotraj_gym.planning import cubic, lspb
-from robotraj_gym.plotting import figure, list_figures, plot_trajectory
+from robotraj_gym.apps.figures import figure, list_figures
+from robotraj_gym.plotting import plot_trajectory
 
 LSPB_FIGURES = ["7.6", "7.7", "7.8", "example-7.1"]
 

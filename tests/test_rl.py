@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from robotraj_gym.apps import training as apps_training
 from robotraj_gym.cli import main
 from robotraj_gym.rl import (
     TrainConfig,
@@ -61,11 +62,12 @@ def smoke_run(tmp_path_factory):
         hyperparams={"n_steps": 256, "batch_size": 128},
         progress_bar=False,
     )
-    return train(config)
+    return apps_training.train(config)  # what `robotraj train` runs: rl.train, then the curve's PNG
 
 
 def test_training_writes_model_config_and_curve(smoke_run):
     assert smoke_run.model_path.exists() and smoke_run.curve_png.exists()
+    assert len(smoke_run.curve) == len(smoke_run.curve_csv.read_text().strip().splitlines()) - 1
     assert (smoke_run.out / "sb3" / "progress.csv").exists()  # SB3's statistics beside the run, not in /tmp
     config = json.loads(smoke_run.config_path.read_text())
     assert config["env_id"] == ENV and config["hyperparams"]["n_steps"] == 256 and config["physics"] is False
@@ -110,7 +112,7 @@ def test_linear_schedules_in_the_hyperparameters_reach_sb3_as_callables():
 
 
 def test_agent_demo_writes_the_figure_and_gif_and_matches_evaluate(smoke_run, tmp_path, capsys):
-    from robotraj_gym.rl.demo import agent_demo
+    from robotraj_gym.apps.agent_demo import agent_demo
 
     png, gif = tmp_path / "agent.png", tmp_path / "agent.gif"
     demo = agent_demo(smoke_run.model_path, out=png, gif=gif, episodes=2, seed=1, physics=False, echo=lambda line: None)

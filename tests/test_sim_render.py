@@ -6,7 +6,7 @@ import pytest
 from robotraj_gym.cli import _DEMOS, main
 from robotraj_gym.planning import lspb
 from robotraj_gym.sim import Camera, Simulator
-from robotraj_gym.sim.demo import DEMOS, figure_7_10_runs
+from robotraj_gym.apps.sim_demo import DEMOS, figure_7_10_runs
 from robotraj_gym.sim.render import project
 
 
@@ -73,7 +73,7 @@ def test_the_demo_command_refuses_the_gui_without_a_display(tmp_path, monkeypatc
 
 
 def test_the_cli_knows_every_demo_without_importing_the_simulator():
-    assert set(_DEMOS) == set(DEMOS) | {"agent"}  # the agent demo lives in rl (it needs a trained model)
+    assert set(_DEMOS) == set(DEMOS) | {"agent"}  # the agent demo is apps.agent_demo (it needs a trained model)
 
 
 def test_figure_7_10_runs_collide_straight_and_clear_with_via_points():

@@ -564,7 +564,7 @@ def test_bad_input_is_a_value_error_naming_the_argument(call, match):
 def test_chapter_figures_draw(name):
     from matplotlib.figure import Figure
 
-    from robotraj_gym.plotting import figure, list_figures
+    from robotraj_gym.apps.figures import figure, list_figures
 
     assert name in [n for n, _ in list_figures()]
     fig = figure(name)

@@ -9,13 +9,20 @@ id                             task                                           cl
 ``RoboTraj/LSPBTuning-v0``     LSPB acceleration and duration for a move      :class:`LSPBTuningEnv`
 =============================  =============================================  ==============================
 
-The ids are registered when :mod:`robotraj_gym` is imported. Without that
-import, ``gymnasium.make("robotraj_gym:RoboTraj/ViaPoint2R-v0")`` imports
-the package itself (Gymnasium's ``module:id`` form). The package also
-declares :func:`register_envs` in the ``gymnasium.envs`` entry-point group,
-which Gymnasium 0.26-0.29 read at import; Gymnasium 1.x dropped that plugin
-mechanism. Registration imports nothing heavy: the classes (and PyBullet)
-load when an env is made.
+The ids are registered when this module is imported::
+
+    import gymnasium as gym
+    import robotraj_gym.envs  # registers the RoboTraj/... ids
+
+    env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False)
+
+(``gym.register_envs(robotraj_gym.envs)`` after the import keeps linters from
+dropping it.) ``import robotraj_gym`` alone registers them only when
+Gymnasium is already imported, since it must not load Gymnasium itself;
+``gym.make("robotraj_gym:RoboTraj/ViaPoint2R-v0")`` (Gymnasium's
+``module:id`` form) imports the package with Gymnasium loaded, so it works
+with no import at all. Registration uses string entry points and imports
+nothing but Gymnasium: the classes (and PyBullet) load when an env is made.
 
 Every env takes ``physics=True`` (execute on the PyBullet arm through the
 5 ms servo loop of :mod:`robotraj_gym.sim`) or ``physics=False`` (ideal
@@ -24,6 +31,10 @@ tick, no dynamics; much faster, see :mod:`robotraj_gym.sim.kinematic`).
 """
 
 from __future__ import annotations
+
+import importlib
+
+from gymnasium.envs.registration import register, registry
 
 __all__ = ["register_envs", "ENV_IDS", "ViaPoint2REnv", "SequentialVia2REnv", "ViaPointArmEnv", "LSPBTuningEnv"]
 
@@ -49,8 +60,6 @@ _CLASSES = {
 
 def register_envs() -> None:
     """Register every id with Gymnasium (idempotent: ids already there are left alone)."""
-    from gymnasium.envs.registration import register, registry
-
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in registry:
             register(id=env_id, entry_point=entry_point, max_episode_steps=_MAX_EPISODE_STEPS.get(env_id))
@@ -60,8 +69,7 @@ register_envs()
 
 
 def __getattr__(name: str):
+    # lazy: the env classes load PyBullet; importing this module only registers the ids
     if name in _CLASSES:
-        import importlib
-
         return getattr(importlib.import_module(f".{_CLASSES[name]}", __name__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

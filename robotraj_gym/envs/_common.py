@@ -17,6 +17,7 @@ from typing import Mapping
 import numpy as np
 
 from ..planning import InfeasibleTrajectoryError, cubic_via, lspb_via, quintic_via
+from ..validation import choice, number
 
 __all__ = [
     "PLANNERS",
@@ -80,12 +81,8 @@ def merge_weights(defaults: Mapping[str, float], overrides) -> Mapping[str, floa
     """Default reward weights updated with ``overrides`` (a mapping); unknown names or non-finite values raise."""
     weights = dict(defaults)
     for name, value in dict(overrides or {}).items():
-        if name not in weights:
-            raise ValueError(f"unknown reward weight {name!r}; the weights are {', '.join(weights)}")
-        number = float(value)
-        if not math.isfinite(number):
-            raise ValueError(f"reward weight {name!r} must be finite, got {value!r}")
-        weights[name] = number
+        choice("reward_weights key", name, tuple(weights))
+        weights[name] = number(f"reward_weights[{name!r}]", value)
     return MappingProxyType(weights)
 
 

@@ -27,11 +27,14 @@ episode's straight-line outcome.
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from types import MappingProxyType
 
 import numpy as np
 
 from ..robots.planar2r import LINK_WIDTH
+from ..sim.log import Contact, ExecutionLog
 
 __all__ = ["link_clearance", "clearance_along", "straight_line", "line_samples_for", "analytic_log", "clearance_minima", "with_planar_clearance", "DECISION_MARGIN"]
 
@@ -116,8 +119,6 @@ def with_planar_clearance(log, keys, centers, radii, l1: float, l2: float):
     what PyBullet reports for these bodies to within 0.5 mm while they are
     apart (tick 0, the start, is checked as well).
     """
-    import dataclasses
-
     clearance, when = clearance_minima(clearance_along(log.q, centers, radii, l1, l2), log.t, keys)
     return dataclasses.replace(log, clearance=clearance, clearance_time=when)
 
@@ -128,10 +129,6 @@ def analytic_log(samples, centers, radii, robot, *, servo_dt: float, wall_starte
     Obstacle keys are the slot numbers 0..M-1 (no PyBullet bodies exist).
     Every servo tick is checked, as the simulator's contact monitor does.
     """
-    import time
-
-    from ..sim.log import Contact, ExecutionLog
-
     t, q = samples.t, samples.q
     d = link_clearance(q, centers, radii, robot.l1, robot.l2)  # (N, M, 2)
     contacts = []

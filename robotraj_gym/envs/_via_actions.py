@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..validation import choice, finite, positive
+
 __all__ = ["ViaFrame", "VIA_FRAMES", "DURATION_RANGE"]
 
 VIA_FRAMES = ("line", "absolute")
@@ -36,12 +38,9 @@ class ViaFrame:
     via_range: float
 
     def __post_init__(self):
-        if self.frame not in VIA_FRAMES:
-            raise ValueError(f"via_frame must be one of {', '.join(VIA_FRAMES)}, got {self.frame!r}")
-        if not (np.isfinite(self.lower).all() and np.isfinite(self.upper).all()):
-            raise ValueError("via points are scaled to the joint limits, which must be finite")
-        if not (np.isfinite(self.via_range) and self.via_range > 0):
-            raise ValueError(f"via_range must be finite and > 0, got {self.via_range!r}")
+        choice("via_frame", self.frame, VIA_FRAMES)
+        finite("joint_limits", np.column_stack([self.lower, self.upper]), hint="via points are scaled to the joint limits")
+        positive("via_range", self.via_range)
 
     @property
     def half_range(self) -> np.ndarray:

@@ -15,6 +15,7 @@ from types import MappingProxyType
 import gymnasium as gym
 import numpy as np
 
+from ..validation import choice, in_range, integer, positive, positive_per_joint
 from ._common import PLANNERS, check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, plan_through, try_plan, via_error
 from ._via_actions import DURATION_RANGE, ViaFrame, duration_scale
 
@@ -74,16 +75,11 @@ class ViaPointTask(gym.Env):
         render_mode,
         render_size,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        if planner not in PLANNERS:
-            raise ValueError(f"planner must be one of {', '.join(PLANNERS)}, got {planner!r}")
-        if isinstance(n_vias, bool) or not isinstance(n_vias, (int, np.integer)) or not 1 <= n_vias <= 8:
-            raise ValueError(f"n_vias must be an integer in 1..8, got {n_vias!r}")
-        if not 0.0 < float(speed_fraction) <= 1.0:
-            raise ValueError(f"speed_fraction must be in (0, 1], got {speed_fraction!r}")
-        if not float(goal_tolerance) > 0.0:
-            raise ValueError(f"goal_tolerance must be > 0, got {goal_tolerance!r}")
+        choice("render_mode", render_mode, self.metadata["render_modes"], none_ok=True)
+        choice("planner", planner, PLANNERS)
+        n_vias = integer("n_vias", n_vias, low=1, high=8)
+        speed_fraction = in_range("speed_fraction", speed_fraction, 0.0, 1.0, low_open=True)
+        goal_tolerance = positive("goal_tolerance", goal_tolerance)
         self.robot = robot
         self.render_mode = render_mode
         self.render_size = tuple(int(v) for v in render_size)
@@ -96,10 +92,7 @@ class ViaPointTask(gym.Env):
         lower, upper = np.asarray(robot.joint_limits, dtype=float).T
         self.frame = ViaFrame(via_frame, lower, upper, float(via_range))
         self.v_max = float(speed_fraction) * np.asarray(robot.velocity_limits, dtype=float)
-        acc = np.broadcast_to(np.asarray(max_acceleration, dtype=float), (robot.n_joints,)).copy()
-        if not (np.isfinite(acc).all() and (acc > 0).all()):
-            raise ValueError(f"max_acceleration must be finite and > 0 per joint, got {max_acceleration!r}")
-        self.acc = acc
+        self.acc = positive_per_joint("max_acceleration", max_acceleration, robot.n_joints).copy()
         size = self.n_vias * robot.n_joints + int(self.duration_action)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (size,), np.float32)
         self._scenario: Scenario | None = None

@@ -20,6 +20,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..sim import GuiUnavailableError, Simulator
+from ..sim.render import default_camera, project
+
 __all__ = ["Obstacle", "SimWorld"]
 
 _PATH, _VIAS, _GOAL = (240, 130, 20), (40, 90, 220), (40, 170, 60)
@@ -65,8 +68,6 @@ class SimWorld:
         return self._sim is not None
 
     def _make_sim(self):
-        from ..sim import GuiUnavailableError, Simulator
-
         if self.gui:
             try:
                 return Simulator(self.robot, "gui", **self.sim_options)
@@ -123,9 +124,7 @@ class SimWorld:
         marks = [(q, color) for q, color in ((path, _PATH), (vias, _VIAS), (goal, _GOAL)) if q is not None]
         if not marks:
             return frame
-        from PIL import Image, ImageDraw
-
-        from ..sim.render import default_camera, project
+        from PIL import Image, ImageDraw  # lazy: Pillow is no declared dependency (it comes with matplotlib)
 
         camera, arm = default_camera(self.sim), self.sim.arm
         picture = Image.fromarray(frame)

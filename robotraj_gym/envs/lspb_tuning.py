@@ -7,9 +7,14 @@ from types import MappingProxyType
 import gymnasium as gym
 import numpy as np
 
+from ..planning import lspb_via
 from ..robots import ARMS
+from ..sim.kinematic import execute_kinematic
+from ..validation import choice, positive, positive_per_joint
 from ._common import check_action, merge_weights, try_plan
+from ._planar_task import PlanarTask
 from ._world import SimWorld
+from .via_point_2r import planar_arm
 
 __all__ = ["LSPBTuningEnv", "LSPB_REWARD_WEIGHTS", "DEFAULT_ACCELERATION_LIMITS"]
 
@@ -112,23 +117,18 @@ class LSPBTuningEnv(gym.Env):
         render_mode: str | None = None,
         render_size=(320, 240),
     ):
-        if robot != "planar2r" and robot not in ARMS:
-            raise ValueError(f"robot must be 'planar2r' or one of {', '.join(ARMS)}, got {robot!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        if n_vias not in (0, 1, 2):
-            raise ValueError(f"n_vias must be 0, 1 or 2, got {n_vias!r}")
+        choice("robot", robot, ("planar2r", *ARMS))
+        choice("render_mode", render_mode, self.metadata["render_modes"], none_ok=True)
+        choice("n_vias", n_vias, (0, 1, 2))
         self.robot_name, self.n_vias, self.physics = robot, int(n_vias), bool(physics)
         model = _planar_model() if robot == "planar2r" else robot
         self._world = SimWorld(model, gui=render_mode == "human", sim_options={"control": control})
         self.model = self._world.sim.robot
         n = self.model.n_joints
         limits = DEFAULT_ACCELERATION_LIMITS[robot] if acceleration_limits is None else acceleration_limits
-        self.acc_limit = np.broadcast_to(np.asarray(limits, dtype=float), (n,)).copy()
-        if not (np.isfinite(self.acc_limit).all() and (self.acc_limit > 0).all()):
-            raise ValueError(f"acceleration_limits must be finite and > 0, got {limits!r}")
+        self.acc_limit = positive_per_joint("acceleration_limits", limits, n).copy()
         self.v_max = np.minimum(np.asarray(self.model.velocity_limits, dtype=float), _SPEED_CAP)
-        self.goal_tolerance = float(goal_tolerance)
+        self.goal_tolerance = positive("goal_tolerance", goal_tolerance)
         self.weights = merge_weights(LSPB_REWARD_WEIGHTS, reward_weights)
         self.return_log, self.render_mode = bool(return_log), render_mode
         self.render_size = tuple(int(v) for v in render_size)
@@ -166,8 +166,6 @@ class LSPBTuningEnv(gym.Env):
 
     def _endpoints(self, rng) -> tuple[np.ndarray, np.ndarray]:
         if self.robot_name == "planar2r":
-            from ._planar_task import PlanarTask
-
             return PlanarTask(self.model, (1, 1), (0.1,), 0.0).draw_endpoints(rng)
         margin = 0.15
         home = np.clip(np.asarray(self.model.home, dtype=float), self._lower + margin, self._upper - margin)
@@ -251,8 +249,6 @@ class LSPBTuningEnv(gym.Env):
         return self._observe(), float(sum(terms.values())), True, False, info
 
     def _run(self, trajectory, info: dict) -> dict:
-        from ..sim.kinematic import execute_kinematic
-
         sim = self._world.sim
         log = sim.execute(trajectory) if self.physics else execute_kinematic(sim, trajectory, torques=True)
         goal, start = self._points[-1], self._points[0]
@@ -306,12 +302,8 @@ class LSPBTuningEnv(gym.Env):
 
 
 def _planar_model():
-    from .via_point_2r import planar_arm
-
     return planar_arm()
 
 
 def _lspb_via(points, **kwargs):
-    from ..planning import lspb_via
-
     return lspb_via(points, **kwargs)

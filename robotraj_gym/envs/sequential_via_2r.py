@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 from ..planning import SERVO_PERIOD, Trajectory, cubic_via, quintic_via
+from ..validation import choice, integer, positive
 from ._common import check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, polynomial_durations, try_plan
 from ._planar_task import OBSTACLE_RADII
 from ._via_actions import ViaFrame, duration_scale
@@ -111,14 +112,11 @@ class SequentialVia2REnv(gym.Env):
         render_mode: str | None = None,
         render_size=(320, 240),
     ):
-        if planner not in _PLANNERS:
-            raise ValueError(f"planner must be 'cubic_via' or 'quintic_via' (lspb_via cannot start from a moving state), got {planner!r}")
-        if collision_check not in COLLISION_CHECKS:
-            raise ValueError(f"collision_check must be one of {', '.join(COLLISION_CHECKS)}, got {collision_check!r}")
-        if not (max_step > 0 and snap_radius > 0 and int(max_segments) >= 1):
-            raise ValueError("max_step and snap_radius must be > 0 and max_segments >= 1")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        choice("planner", planner, _PLANNERS, hint="lspb_via cannot start from a moving state")
+        choice("collision_check", collision_check, COLLISION_CHECKS)
+        max_step, snap_radius = positive("max_step", max_step), positive("snap_radius", snap_radius)
+        max_segments = integer("max_segments", max_segments, low=1)
+        choice("render_mode", render_mode, self.metadata["render_modes"], none_ok=True)
         # Episodes come from the one-shot env's generator (its planner settings define "the straight move").
         self._episodes = ViaPoint2REnv(
             physics=False,

@@ -11,6 +11,9 @@ import numpy as np
 from ..chapter import EXAMPLE_7_1_ARM
 from ..planning import SERVO_PERIOD
 from ..robots import Planar2R
+from ..sim import setpoints
+from ..sim.kinematic import execute_kinematic
+from ..validation import choice, count_range, finite, in_range, positive_array
 from ._common import CLEARANCE_CAP
 from ._planar import analytic_log, with_planar_clearance
 from ._planar_task import MAX_DRAWS, OBSTACLE_RADII, PlanarTask
@@ -200,8 +203,7 @@ class ViaPoint2REnv(ViaPointTask):
             render_mode=render_mode,
             render_size=render_size,
         )
-        if collision_check not in COLLISION_CHECKS:
-            raise ValueError(f"collision_check must be one of {', '.join(COLLISION_CHECKS)}, got {collision_check!r}")
+        choice("collision_check", collision_check, COLLISION_CHECKS)
         self.physics = bool(physics)
         self.collision_check = collision_check
         self.task = planar_task(robot, n_obstacles, obstacle_radii, collision_share)
@@ -235,16 +237,12 @@ def execute_planar(env, program, *, reset: bool = True):
     s = env._scenario
     centers, radii = s.extra["centers"], s.extra["radii"]
     if not env.physics and env.collision_check == "analytic":
-        from ..sim import setpoints
-
         started = time.perf_counter()
         samples = setpoints(program, SERVO_PERIOD, 2)
         return analytic_log(samples, centers, radii, env.robot, servo_dt=SERVO_PERIOD, wall_started=started), range(len(s.obstacles))
     sim = env._world.sim
     keys = env._world.obstacle_ids()
     if not env.physics:
-        from ..sim.kinematic import execute_kinematic
-
         return execute_kinematic(sim, program), keys
     log = sim.execute(program, reset=reset, clearance=False)  # contacts from the physics, clearance from the geometry
     return with_planar_clearance(log, keys, centers, radii, env.robot.l1, env.robot.l2), keys
@@ -253,23 +251,19 @@ def execute_planar(env, program, *, reset: bool = True):
 # --------------------------------------------------------------- scenarios
 def planar_task(robot, n_obstacles, obstacle_radii, collision_share) -> PlanarTask:
     """Checked generator settings for the 2R envs."""
-    lo, hi = (int(v) for v in (n_obstacles if np.ndim(n_obstacles) else (n_obstacles, n_obstacles)))
-    if not 1 <= lo <= hi <= 3:
-        raise ValueError(f"n_obstacles must be a count or a (min, max) range within 1..3, got {n_obstacles!r}")
-    radii = tuple(float(r) for r in np.atleast_1d(obstacle_radii))
-    if not radii or not all(0.02 <= r <= 0.4 for r in radii):
-        raise ValueError(f"obstacle_radii must be radii in [0.02, 0.4] m, got {obstacle_radii!r}")
-    if not 0.0 <= float(collision_share) <= 1.0:
-        raise ValueError(f"collision_share must be in [0, 1], got {collision_share!r}")
-    return PlanarTask(robot, (lo, hi), radii, float(collision_share))
+    lo, hi = count_range("n_obstacles", n_obstacles, 1, 3)
+    radii = tuple(in_range("obstacle_radii", r, 0.02, 0.4, hint="m") for r in np.atleast_1d(obstacle_radii))
+    if not radii:
+        raise ValueError(f"obstacle_radii must hold at least one radius in [0.02, 0.4] m, got {obstacle_radii!r}")
+    return PlanarTask(robot, (lo, hi), radii, in_range("collision_share", collision_share, 0.0, 1.0))
 
 
 def _option_array(options: dict, name: str, shape: tuple):
     if options.get(name) is None:
         return None
-    value = np.asarray(options[name], dtype=float)
-    if value.shape != shape or not np.isfinite(value).all():
-        raise ValueError(f"options[{name!r}] must be finite with shape {shape}, got {np.asarray(options[name]).tolist()!r}")
+    value = finite(f"options[{name!r}]", options[name])
+    if value.shape != shape:
+        raise ValueError(f"options[{name!r}] must have shape {shape}, got shape {value.shape}")
     return value
 
 
@@ -279,9 +273,10 @@ def new_planar_scenario(env, options: dict) -> Scenario:
     start, goal = _option_array(options, "start", (2,)), _option_array(options, "goal", (2,))
     given = options.get("obstacles")
     if given is not None:
-        table = np.asarray(given, dtype=float).reshape(-1, 3)
-        if not (1 <= len(table) <= env.max_obstacles) or not np.isfinite(table).all() or (table[:, 2] <= 0).any():
-            raise ValueError(f"options['obstacles'] must be 1..{env.max_obstacles} rows (x, y, r > 0), got {given!r}")
+        table = finite("options['obstacles']", given).reshape(-1, 3)
+        if not 1 <= len(table) <= env.max_obstacles:
+            raise ValueError(f"options['obstacles'] must have 1..{env.max_obstacles} rows (x, y, r), got {len(table)} rows: {given!r}")
+        positive_array("the radii r of options['obstacles']", table[:, 2])
         drawn = task.draw_endpoints(rng)
         start = drawn[0] if start is None else start
         goal = drawn[1] if goal is None else goal

@@ -6,6 +6,8 @@ import gymnasium as gym
 import numpy as np
 
 from ..robots import ARMS
+from ..sim.kinematic import execute_kinematic, link_positions, pose_contacts, resting_links
+from ..validation import choice, count_range, in_range
 from ._common import CLEARANCE_CAP, outcome_from_log
 from ._via_task import Scenario, ViaPointTask
 from ._world import Obstacle, SimWorld
@@ -107,13 +109,10 @@ class ViaPointArmEnv(ViaPointTask):
         render_mode: str | None = None,
         render_size=(320, 240),
     ):
-        if robot not in ARMS:
-            raise ValueError(f"robot must be one of {', '.join(ARMS)}, got {robot!r}")
-        if goal not in GOALS:
-            raise ValueError(f"goal must be one of {', '.join(GOALS)}, got {goal!r}")
-        lo, hi = (int(v) for v in (n_obstacles if np.ndim(n_obstacles) else (n_obstacles, n_obstacles)))
-        if not 1 <= lo <= hi <= 3:
-            raise ValueError(f"n_obstacles must be a count or a (min, max) range within 1..3, got {n_obstacles!r}")
+        choice("robot", robot, ARMS)
+        choice("goal", goal, GOALS)
+        lo, hi = count_range("n_obstacles", n_obstacles, 1, 3)
+        collision_share = in_range("collision_share", collision_share, 0.0, 1.0)
         self._world = SimWorld(robot, gui=render_mode == "human", sim_options={"control": control})
         model = self._world.sim.robot
         self._setup_via_task(
@@ -138,8 +137,6 @@ class ViaPointArmEnv(ViaPointTask):
         self.max_obstacles = hi
         self.collision_share = float(collision_share)
         self.position_tolerance = float(position_tolerance)
-        from ..sim.kinematic import resting_links
-
         self._resting = resting_links(self._world.sim)
         self.observation_space = self._observation_space()
 
@@ -189,8 +186,6 @@ class ViaPointArmEnv(ViaPointTask):
 
     # --------------------------------------------------------------- execute
     def _execute(self, trajectory):
-        from ..sim.kinematic import execute_kinematic
-
         sim = self._world.sim
         log = sim.execute(trajectory) if self.physics else execute_kinematic(sim, trajectory)
         return log, self._world.obstacle_ids(), self._resting
@@ -228,8 +223,6 @@ class ViaPointArmEnv(ViaPointTask):
         return start, np.asarray(goal, dtype=float)
 
     def _draw_obstacles(self, rng, start, goal, blocked: bool) -> list[Obstacle]:
-        from ..sim.kinematic import link_positions
-
         m = int(rng.integers(self.n_obstacles[0], self.n_obstacles[1] + 1))
         blocker = int(rng.integers(m)) if blocked else -1
         obstacles = []
@@ -249,8 +242,6 @@ class ViaPointArmEnv(ViaPointTask):
 
     def _classified(self, start, goal, obstacles, force: bool = False) -> Scenario | None:
         """The scenario with its straight move checked (None when an endpoint touches something)."""
-        from ..sim.kinematic import execute_kinematic, pose_contacts
-
         self._world.set_obstacles(obstacles)
         sim = self._world.sim
         if not force and any(kind != "ground" or link not in self._resting for q in (start, goal) for kind, link in pose_contacts(sim, q)):
@@ -283,8 +274,6 @@ class ViaPointArmEnv(ViaPointTask):
             return goal
 
     def _witness(self, rng, scenario) -> np.ndarray | None:
-        from ..sim.kinematic import execute_kinematic
-
         base = scenario.start + (np.arange(1, self.n_vias + 1)[:, None] / (self.n_vias + 1)) * (scenario.goal - scenario.start)
         for _ in range(_WITNESS_TRIES):
             direction = rng.normal(size=base.shape[1])
@@ -315,10 +304,8 @@ def _given_obstacles(given) -> list[Obstacle]:
     for spec in given:
         kind = spec.get("kind", "sphere")
         position = tuple(float(v) for v in spec["position"])
-        if kind == "sphere":
+        if choice("an obstacle's kind", kind, ("sphere", "box")) == "sphere":
             obstacles.append(Obstacle("sphere", position, (float(spec["radius"]),)))
-        elif kind == "box":
-            obstacles.append(Obstacle("box", position, tuple(float(v) for v in spec["half_extents"])))
         else:
-            raise ValueError(f"an obstacle's kind must be 'sphere' or 'box', got {kind!r}")
+            obstacles.append(Obstacle("box", position, tuple(float(v) for v in spec["half_extents"])))
     return obstacles

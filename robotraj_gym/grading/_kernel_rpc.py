@@ -213,7 +213,7 @@ def _decode(value):
 
 def _figure_data(value):
     """Axes and line data of a matplotlib Figure or Axes (None: the current figure)."""
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: only figure requests need matplotlib
 
     if value is None:
         value = plt.gcf()
@@ -379,12 +379,12 @@ def install(config_json="{}"):
     (see ``forbid.agent_config``); with forbidden modules the watcher is armed.
     """
     global _user_ns, _publish
-    from IPython import get_ipython
+    from IPython import get_ipython  # lazy: exists only inside a kernel
 
     shell = get_ipython()
     _user_ns = shell.user_ns
     _publish = shell.display_pub.publish
-    import json as _json
+    import json as _json  # lazy: the notebook may patch the json module later; this reads the config now
 
     config = _json.loads(config_json)
     if config.get("forbid"):
@@ -393,6 +393,7 @@ def install(config_json="{}"):
 
 def _arm(config, publish):
     """Register the audit hook that answers requests and watches forbidden modules."""
+    # lazy: bound as this closure's locals when armed (before any student code), out of the notebook's reach
     import _thread
     import gc as _gc
     import os.path as _osp
@@ -412,7 +413,7 @@ def _arm(config, publish):
     trusted = tuple([str(p) for p in config.get("trusted_callers", [])])
     del config
 
-    setprofile, getprofile, settrace = _sys.setprofile, _sys.getprofile, _sys.settrace
+    setprofile, getprofile = _sys.setprofile, _sys.getprofile
     thread_setprofile = _threading.setprofile
     current_frames, getframe = _sys._current_frames, _sys._getframe
     get_ident, start_new_thread = _thread.get_ident, _thread.start_new_thread

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 import nbformat
+import numpy as np
 
 from . import testing
 
@@ -226,8 +227,6 @@ def load_assignment_lenient(path: str | Path) -> Assignment:
 
 def test_namespace() -> dict:
     """What a test cell sees before its own imports."""
-    import numpy as np
-
     ns = {name: getattr(testing, name) for name in testing.__all__}
     ns.update({"np": np, "numpy": np, "__name__": "robotraj_tests"})
     return ns

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import asyncio
 import csv
+import ctypes
 import dataclasses
 import functools
 import json
@@ -25,6 +26,7 @@ import os
 import queue
 import re
 import secrets
+import signal
 import subprocess
 import sys
 import threading
@@ -32,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import isolation
-from .authoring import load_assignment
+from .authoring import load_assignment, load_assignment_lenient
 from .kernel import Limits
 from .rundir import RunFolder
 from .runner import SubmissionResult, grade_notebook
@@ -103,7 +105,7 @@ def _cached_assignment(solution: str, mtime_ns: int):
 def grade_one(solution: str, submission: str, key: str, out_dir: str, seed: int, limits: dict,
               private: list[str], run_root: str, write_html: bool = True, unsafe_sandbox: bool = False) -> dict:
     """Grade one submission and write its JSON and HTML (runs in a worker process)."""
-    from .feedback import feedback_html
+    from .feedback import feedback_html  # lazy: nbconvert is heavy, and only pages need it
 
     assignment = _cached_assignment(solution, Path(solution).stat().st_mtime_ns)
     result, executed = asyncio.run(
@@ -193,9 +195,6 @@ def _run_workers(tasks: list[tuple], jobs: int):
 def _die_with_parent() -> None:
     """Linux: this worker gets SIGKILL when the grader that started it dies (its kernels follow)."""
     if sys.platform.startswith("linux"):
-        import ctypes
-        import signal
-
         ctypes.CDLL(None).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
         if os.getppid() == 1:
             os._exit(1)  # the grader is already gone
@@ -246,7 +245,7 @@ def grade(
     bubblewrap; without it this raises
     :class:`~.isolation.SandboxUnavailableError`, unless ``unsafe_sandbox``.
     """
-    from tqdm import tqdm
+    from tqdm import tqdm  # lazy: the progress bar is the course extra's, and the package imports without it
 
     solution = Path(solution).resolve()
     assignment = load_assignment(solution)  # fail early on authoring errors
@@ -290,8 +289,6 @@ def grade(
 def check(notebook: str | Path, *, limits: Limits | None = None, overrides: dict | None = None,
           seed: int | None = None) -> SubmissionResult:
     """Run a student's notebook and its own public tests the way the grader does."""
-    from .authoring import load_assignment_lenient
-
     path = Path(notebook).resolve()
     assignment = load_assignment_lenient(path)
     limits = dataclasses.replace((limits or Limits()).with_settings(assignment.limits).with_settings(overrides or {}),

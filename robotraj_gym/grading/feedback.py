@@ -213,7 +213,7 @@ def feedback_notebook(result: SubmissionResult, executed: Any):
 
 @functools.lru_cache(maxsize=1)
 def _exporter():
-    from nbconvert import HTMLExporter
+    from nbconvert import HTMLExporter  # lazy: nbconvert is heavy, and only pages need it
 
     # nbconvert's own sanitizer escapes headings and paragraphs too; the cells are made safe above.
     return HTMLExporter(template_name="classic")

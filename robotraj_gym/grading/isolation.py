@@ -33,12 +33,14 @@ does not.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import json
 import os
 import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -95,8 +97,6 @@ def _is_within(path: str, root: str) -> bool:
 @functools.lru_cache(maxsize=None)
 def interpreter_sys_path(python: str) -> tuple[str, ...]:
     """``sys.path`` of a fresh ``python`` started in an empty folder with an empty environment."""
-    import tempfile
-
     with tempfile.TemporaryDirectory() as empty:
         out = subprocess.run(
             [python, "-c", "import json, sys; print(json.dumps(sys.path))"],
@@ -106,8 +106,6 @@ def interpreter_sys_path(python: str) -> tuple[str, ...]:
 
 
 def _package_dir(name: str) -> str | None:
-    import importlib.util
-
     spec = importlib.util.find_spec(name)
     if spec is None or not spec.submodule_search_locations:
         return None
@@ -294,8 +292,6 @@ def _probe(python: str, uid: int | None) -> str | None:
         return f"bubblewrap needs Linux namespaces; this is {sys.platform}"
     if _bwrap() is None:
         return "bubblewrap (bwrap) is not installed"
-    import tempfile
-
     with tempfile.TemporaryDirectory(prefix="robotraj-probe-") as channel:
         read, write = os.pipe()
         os.write(write, b"probe")

@@ -42,6 +42,7 @@ from typing import Any
 import nbformat
 import zmq
 import zmq.asyncio
+from zmq.utils.monitor import parse_monitor_message
 from jupyter_client import AsyncKernelManager
 from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
@@ -206,7 +207,7 @@ def _write_kernel_spec(spec_root: Path, argv: list[str], interrupt_mode: str) ->
 @functools.lru_cache(maxsize=None)
 def _matplotlib_cache() -> Path | None:
     try:
-        import matplotlib
+        import matplotlib  # lazy: matplotlib is optional for the grader; this only warms its font cache
         from matplotlib import font_manager  # noqa: F401  (builds the font cache once)
 
         return Path(matplotlib.get_cachedir())
@@ -394,8 +395,6 @@ class SandboxKernel:
             self._monitors.append((monitor, task))
 
     async def _reconnect_on_drop(self, socket, monitor) -> None:
-        from zmq.utils.monitor import parse_monitor_message
-
         while True:
             try:
                 event = parse_monitor_message(await monitor.recv_multipart())

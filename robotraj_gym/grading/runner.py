@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
-import math
 import time
 import traceback
 import zlib
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 import nbformat
 
+from .. import validation
 from . import forbid, wire
 from .authoring import Assignment, Question, collect_tests, is_test_cell
 from .kernel import CellOutcome, Limits, SandboxKernel
@@ -143,9 +143,11 @@ def _run_test(spec: TestSpec, student: Student, rng: np.random.Generator) -> tup
         return 0.0, _short(f"the test raised {type(exc).__name__}: {exc}"), None
     if outcome is None:
         return 1.0, "", None
-    if isinstance(outcome, (int, float, np.floating)) and not isinstance(outcome, bool) and math.isfinite(outcome) and 0 <= outcome <= 1:
-        return float(outcome), "" if outcome == 1 else f"partial credit: {float(outcome):.0%}", None
-    return 0.0, "the test returned an invalid score", f"test {spec.name} returned {outcome!r}, not None or a number in [0, 1]"
+    try:
+        fraction = validation.in_range("score", outcome, 0.0, 1.0, what="the fraction of a test's points earned")
+    except validation.InvalidArgumentError as exc:
+        return 0.0, "the test returned an invalid score", f"test {spec.name} returned {outcome!r}, not None or a number in [0, 1] ({exc})"
+    return fraction, "" if fraction == 1 else f"partial credit: {fraction:.0%}", None
 
 
 async def _grade_question(question: Question, tests, kernel: SandboxKernel, result: SubmissionResult,

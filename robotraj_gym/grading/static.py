@@ -46,7 +46,7 @@ class Finding:
 
 def _python_source(source: str) -> str:
     try:
-        from IPython.core.inputtransformer2 import TransformerManager
+        from IPython.core.inputtransformer2 import TransformerManager  # lazy: IPython is optional and slow to import
 
         return TransformerManager().transform_cell(source)
     except Exception:  # noqa: BLE001 - fall back to the raw text

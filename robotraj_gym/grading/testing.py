@@ -29,11 +29,16 @@ from __future__ import annotations
 
 import contextvars
 import inspect
-import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
+
+import __main__
+
+from .. import validation
+from . import _kernel_rpc, wire
+from .errors import StudentError, TestBugError  # noqa: F401  (part of the tests' API)
 
 __all__ = [
     "test",
@@ -50,20 +55,6 @@ __all__ = [
 
 #: Parameters a test function may ask for.
 TEST_PARAMETERS = ("student", "rng")
-
-
-class StudentError(Exception):
-    """The student's kernel could not answer a request (missing name, an
-    exception in their code, a time limit, a crash, or an answer that is not
-    plain data). The test that made the request fails with this message."""
-
-
-class TestBugError(Exception):
-    """A test asked for something the grader cannot send (e.g. an input that
-    is not plain data): the instructor's mistake, reported as a grader error,
-    never as the student's."""
-
-    __test__ = False  # not a pytest test class, despite the name
 
 
 @dataclass
@@ -84,10 +75,9 @@ _collector: contextvars.ContextVar[list | None] = contextvars.ContextVar("robotr
 
 def test(points: float = 1, *, timeout: float | None = None, name: str | None = None):
     """Declare a test worth ``points`` (``timeout``: its wall-time limit in s)."""
-    if not isinstance(points, (int, float)) or isinstance(points, bool) or not math.isfinite(points) or points <= 0:
-        raise ValueError(f"test points must be a positive number, got {points!r}")
-    if timeout is not None and (not isinstance(timeout, (int, float)) or timeout <= 0):
-        raise ValueError(f"test timeout must be a positive number of seconds, got {timeout!r}")
+    points = validation.positive("points", points, what="a test's worth")
+    if timeout is not None:
+        timeout = validation.positive("timeout", timeout, what="a test's wall-time limit", hint="seconds")
 
     def register(func: Callable[..., Any]) -> Callable[..., Any]:
         params = tuple(inspect.signature(func).parameters)
@@ -246,8 +236,6 @@ class _LocalStudent(Student):
         self.namespace = namespace
 
     def _request(self, kind, name, args, kwargs):
-        from . import _kernel_rpc, wire
-
         # The same plain-data round trip as in grading, so local results match.
         request = wire.plain_request(kind, name, args, kwargs)
         reply = _kernel_rpc.answer(self.namespace, request)
@@ -255,8 +243,6 @@ class _LocalStudent(Student):
 
 
 def _run_here(spec: TestSpec) -> None:
-    import __main__
-
     kwargs = {}
     if "student" in spec.params:
         kwargs["student"] = _LocalStudent(vars(__main__))

@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from .testing import StudentError
+from .errors import StudentError
+from .forbid import Watched
 
 #: Longest reply the grader parses (characters of JSON text).
 MAX_REPLY_CHARS = 32_000_000
@@ -148,8 +149,6 @@ def decode_reply(text: Any, max_chars: int = MAX_REPLY_CHARS) -> Any:
     if isinstance(reply, dict) and set(reply) == {"watched", "forbidden", "watch"}:
         # The kernel's forbid watcher wraps the answer with its signed verdict;
         # forbid.check_reply verifies it, then the answer is decoded like any other.
-        from .forbid import Watched
-
         if not all(isinstance(reply[k], str) for k in reply):
             raise StudentError("the kernel sent a malformed answer")
         return Watched(reply["watched"], reply["forbidden"], reply["watch"])

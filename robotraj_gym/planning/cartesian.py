@@ -53,7 +53,7 @@ from typing import Any, ClassVar
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from ._checks import finite_array, positive_duration
+from ..validation import finite, positive, positive_array, rigid_transform
 from .errors import InfeasibleTrajectoryError, format_pair
 from .lspb import lspb
 from .polynomial import cubic_coefficients
@@ -394,22 +394,13 @@ def _check_robot(robot) -> None:
 
 
 def _endpoint(robot, pose, name: str) -> _Endpoint:
-    arr = finite_array(pose, name)
-    if robot.task == "planar":
-        if arr.shape != (2,):
-            raise ValueError(
-                f"{name} must be a planar position (x, y) of shape (2,) for {type(robot).__name__}, got shape {arr.shape}"
-            )
-        return _Endpoint(arr.copy(), None, arr.copy())
-    if arr.shape != (4, 4):
-        raise ValueError(f"{name} must be a 4 x 4 homogeneous transform, got shape {arr.shape}")
-    rot = arr[:3, :3]
-    off = float(np.abs(rot.T @ rot - np.eye(3)).max())
-    if off > 1e-6 or np.linalg.det(rot) <= 0 or np.abs(arr[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-12:
-        raise ValueError(
-            f"{name} is not a rigid transform: rotation off orthonormal by {off:.3g}, last row {arr[3].tolist()}"
-        )
-    return _Endpoint(arr[:3, 3].copy(), Rotation.from_matrix(rot), arr.copy())
+    if robot.task != "planar":
+        arr = rigid_transform(name, pose)
+        return _Endpoint(arr[:3, 3].copy(), Rotation.from_matrix(arr[:3, :3]), arr.copy())
+    arr = finite(name, pose)
+    if arr.shape != (2,):
+        raise ValueError(f"{name} must be a planar position (x, y) of shape (2,) for {type(robot).__name__}, got shape {arr.shape}")
+    return _Endpoint(arr.copy(), None, arr.copy())
 
 
 # ------------------------------------------------------------ the LSPB axes
@@ -417,13 +408,12 @@ def _split_magnitude(value, name: str):
     """(linear, angular) from a scalar or a pair; (None, None) when not given."""
     if value is None:
         return None, None
-    arr = finite_array(value, name)
+    arr = finite(name, value)
     if arr.ndim == 0:
         arr = np.array([arr, arr])
     if arr.shape != (2,):
         raise ValueError(f"{name} must be a scalar or a pair (linear, angular), got shape {arr.shape}")
-    if not (arr > 0).all():
-        raise ValueError(f"{name} is a magnitude and must be > 0, got {arr.tolist()!r}")
+    positive_array(name, arr, what="a magnitude")
     return float(arr[0]), float(arr[1])
 
 
@@ -711,7 +701,7 @@ def cartesian_line(
     _check_robot(robot)
     if orientation not in _ORIENTATIONS:
         raise ValueError(f"orientation must be one of {_ORIENTATIONS}, got {orientation!r}")
-    dt = positive_duration(dt, "dt")
+    dt = positive("dt", dt)
     a, b = _endpoint(robot, pose0, "pose0"), _endpoint(robot, pose1, "pose1")
     q_start = np.asarray(robot.ik_endpoint(a.native, q_seed=q_seed, elbow=elbow), dtype=float)
     robot.ik_endpoint(b.native, q_seed=q_start)  # an unreachable goal fails here, before any work

@@ -2,20 +2,9 @@
 
 from __future__ import annotations
 
+from ..validation import format_pair  # one rule for printing two close numbers, shared with the input checks
+
 __all__ = ["InfeasibleTrajectoryError", "format_pair"]
-
-
-def format_pair(asked: float, bound: float) -> tuple[str, str]:
-    """Format two numbers with the fewest digits (>= 4) that tell them apart.
-
-    An error that says "142.2 is below the minimum 142.2" helps nobody, so
-    precision grows until the two printed values differ.
-    """
-    for digits in range(4, 17):
-        a, b = f"{asked:.{digits}g}", f"{bound:.{digits}g}"
-        if a != b:
-            return a, b
-    return f"{asked!r}", f"{bound!r}"
 
 
 class InfeasibleTrajectoryError(ValueError):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import endpoints, positive_duration, positive_per_joint
+from ..validation import endpoints, positive, positive_per_joint
 from ._pieces import merge_joint_pieces
 from .errors import InfeasibleTrajectoryError, format_pair
 from .trajectory import Trajectory
@@ -190,18 +190,18 @@ def lspb(q0, qf, *, tf=None, acc=None, v_max=None) -> Trajectory:
     dist = np.abs(delta)
     direction = np.sign(delta)
     if tf is not None:
-        tf = positive_duration(tf, "tf")
+        tf = positive("tf", tf)
         if acc is not None:
-            acc_mag = positive_per_joint(acc, n, "acc")
+            acc_mag = positive_per_joint("acc", acc, n)
             tb = blend_time(dist, tf, acc_mag)
         else:
-            speed = positive_per_joint(v_max, n, "v_max")
+            speed = positive_per_joint("v_max", v_max, n)
             tb, shared = _blend_from_speed(dist, tf, speed)
             # still joints (shared is None) have tb = 0 and no acceleration
             acc_mag = speed / tb if shared is not None else speed / np.where(tb > 0, tb, np.inf)
     else:
-        acc_mag = positive_per_joint(acc, n, "acc")
-        speed = positive_per_joint(v_max, n, "v_max")
+        acc_mag = positive_per_joint("acc", acc, n)
+        speed = positive_per_joint("v_max", v_max, n)
         tf = float(minimum_time(dist, acc_mag, speed).max())
         if tf == 0.0:
             return _standstill(q0)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._checks import boundary_value, endpoints, positive_duration
+from ..validation import endpoints, positive, scalar_or_per_joint
 from .trajectory import Trajectory
 
 __all__ = ["cubic", "quintic", "cubic_coefficients", "quintic_coefficients"]
@@ -62,8 +62,8 @@ def cubic(q0, qf, tf, v0=0.0, vf=0.0) -> Trajectory:
     """
     q0, qf = endpoints(q0, qf)
     n = q0.size
-    tf = positive_duration(tf, "tf")
-    coeffs = cubic_coefficients(q0, qf, boundary_value(v0, n, "v0"), boundary_value(vf, n, "vf"), tf)
+    tf = positive("tf", tf)
+    coeffs = cubic_coefficients(q0, qf, scalar_or_per_joint("v0", v0, n), scalar_or_per_joint("vf", vf, n), tf)
     return Trajectory._from_parts(np.array([0.0, tf]), coeffs[None], {"tf": tf})
 
 
@@ -75,8 +75,8 @@ def quintic(q0, qf, tf, v0=0.0, vf=0.0, a0=0.0, af=0.0) -> Trajectory:
     """
     q0, qf = endpoints(q0, qf)
     n = q0.size
-    tf = positive_duration(tf, "tf")
-    v0, vf = boundary_value(v0, n, "v0"), boundary_value(vf, n, "vf")
-    a0, af = boundary_value(a0, n, "a0"), boundary_value(af, n, "af")
+    tf = positive("tf", tf)
+    v0, vf = scalar_or_per_joint("v0", v0, n), scalar_or_per_joint("vf", vf, n)
+    a0, af = scalar_or_per_joint("a0", a0, n), scalar_or_per_joint("af", af, n)
     coeffs = quintic_coefficients(q0, qf, v0, vf, a0, af, tf)
     return Trajectory._from_parts(np.array([0.0, tf]), coeffs[None], {"tf": tf})

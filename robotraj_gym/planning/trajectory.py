@@ -31,7 +31,7 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
-from ._checks import finite_array
+from ..validation import finite, positive
 
 __all__ = ["Trajectory", "Samples", "SERVO_PERIOD"]
 
@@ -133,8 +133,8 @@ class Trajectory:
     """
 
     def __init__(self, breakpoints, coefficients, **facts: Any):
-        breaks = finite_array(breakpoints, "breakpoints")
-        coeffs = finite_array(coefficients, "coefficients")
+        breaks = finite("breakpoints", breakpoints)
+        coeffs = finite("coefficients", coefficients)
         if breaks.ndim != 1 or breaks.size < 2:
             raise ValueError(f"breakpoints must be 1-D with at least 2 entries, got shape {breaks.shape}")
         if coeffs.ndim != 3 or coeffs.shape[0] != breaks.size - 1 or coeffs.shape[1] < 1 or coeffs.shape[2] < 1:
@@ -272,7 +272,7 @@ class Trajectory:
         """
         if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
             raise ValueError(f"order must be a non-negative integer, got {order!r}")
-        times = finite_array(t, "t")
+        times = finite("t", t)
         flat = times.reshape(-1)
         values = self._evaluate(np.clip(flat, 0.0, self._duration), (int(order),))
         if order > 0:
@@ -295,13 +295,7 @@ class Trajectory:
 
     def sample_times(self, dt: float = SERVO_PERIOD) -> np.ndarray:
         """The servo grid ``0, dt, 2 dt, ...`` ending exactly at ``duration``."""
-        if type(dt) is not float or not 0.0 < dt < math.inf:
-            try:
-                dt = float(dt)
-            except (TypeError, ValueError):
-                raise ValueError(f"dt must be a number, got {dt!r}") from None
-            if not 0.0 < dt < math.inf:
-                raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        dt = positive("dt", dt)
         steps = int(self._duration / dt + _TIME_EPS)
         grid = _servo_grid(steps, dt)
         if self._duration - grid[-1] > _TIME_EPS * max(dt, self._duration):
@@ -356,7 +350,7 @@ class Trajectory:
 
     def to_ppoly(self):
         """The same curve as a :class:`scipy.interpolate.PPoly` (descending powers)."""
-        from scipy.interpolate import PPoly
+        from scipy.interpolate import PPoly  # lazy: scipy.interpolate is slow to import and only this converter needs it
 
         c = np.transpose(self._coeffs[:, ::-1, :], (1, 0, 2))
         return PPoly(c, self._breaks, extrapolate=False)

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg import solve_banded
 
-from ._checks import finite_array, positive_per_joint
+from ..validation import finite, positive, positive_array, positive_per_joint, scalar_or_per_joint
 from ._pieces import merge_joint_pieces
 from .errors import InfeasibleTrajectoryError, format_pair
 from .lspb import minimum_time
@@ -53,7 +53,7 @@ def _owned(value, name: str) -> np.ndarray:
     Inputs end up as breakpoints and facts, which a Trajectory makes
     read-only; that must never freeze (or alias) the caller's array.
     """
-    arr = finite_array(value, name)
+    arr = finite(name, value)
     return arr.copy() if arr is value else arr
 
 
@@ -91,10 +91,7 @@ def _segment_durations(durations, p: int) -> np.ndarray:
     t_d = _owned(durations, "durations")
     if t_d.shape != (p - 1,):
         raise ValueError(f"durations must have one entry per segment, shape ({p - 1},), got shape {t_d.shape}")
-    if t_d.min() <= 0.0:
-        k = int(t_d.argmin())
-        raise ValueError(f"durations must be > 0, got durations[{k}] = {t_d[k]!r}")
-    return t_d
+    return positive_array("durations", t_d)
 
 
 def _per_point(value, p: int, n: int, name: str) -> np.ndarray:
@@ -110,10 +107,8 @@ def _per_point(value, p: int, n: int, name: str) -> np.ndarray:
 def _acceleration_magnitudes(acc, p: int, n: int) -> np.ndarray:
     """``acc`` as magnitudes per point and joint ``(p, n)``: scalar, per joint ``(n,)`` or ``(p, n)``."""
     if isinstance(acc, (int, float)) and not isinstance(acc, bool):
-        if not 0.0 < acc < math.inf:
-            raise ValueError(f"acc is a magnitude and must be finite and > 0, got {acc!r}")
-        return np.full((p, n), float(acc))
-    arr = finite_array(acc, "acc")
+        return np.full((p, n), positive("acc", acc, what="a magnitude"))
+    arr = finite("acc", acc)
     if arr.ndim == 0 or arr.shape == (n,):
         out = np.empty((p, n))
         out[...] = arr
@@ -122,20 +117,11 @@ def _acceleration_magnitudes(acc, p: int, n: int) -> np.ndarray:
         raise ValueError(
             f"acc must be a scalar, one value per joint ({n},) or one per point and joint ({p}, {n}), got shape {arr.shape}"
         )
-    if not arr.min() > 0.0:
-        raise ValueError(f"acc is a magnitude and must be > 0, got {arr.tolist()!r}")
-    return arr
+    return positive_array("acc", arr, what="a magnitude")
 
 
 def _end_velocity(value, n: int, name: str):
-    if value is None:
-        return 0.0
-    arr = finite_array(value, name)
-    if arr.ndim == 0:
-        return float(arr)
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must be a scalar or have shape ({n},) to match the joints, got shape {arr.shape}")
-    return arr
+    return 0.0 if value is None else scalar_or_per_joint(name, value, n)
 
 
 # ------------------------------------------------------------ via velocities
@@ -746,7 +732,7 @@ def lspb_via(points, *, durations=None, v_max=None, acc, pass_through=False) -> 
     if durations is not None:
         t_d = _segment_durations(durations, p)
     else:
-        speed = positive_per_joint(v_max, n, "v_max")
+        speed = positive_per_joint("v_max", v_max, n)
         t_d = _durations_for_speed(q, speed, acc_mag)
         if pass_through and p > 2:
             t_d = _stretch_for_pseudo_points(q, t_d, acc_mag, speed)

@@ -1,20 +1,13 @@
-"""Plots of trajectories and the chapter's figures (matplotlib only lives here).
+"""Plots of trajectories, simulator runs and agents (matplotlib lives here and in the application layer).
 
-Figures are plain :class:`matplotlib.figure.Figure` objects built without
-pyplot, so they draw headless (Agg) in scripts and CI and render inline in
-notebooks. ``robotraj figure NAME`` draws any registered figure.
+Every function draws from data it is given (trajectories, execution logs,
+plan comparisons, curve rows) and returns a plain
+:class:`matplotlib.figure.Figure` built without pyplot, so it draws headless
+(Agg) in scripts and CI and renders inline in notebooks. Nothing here runs
+the simulator or builds a robot: the named chapter figures of
+``robotraj figure NAME`` are put together in :mod:`robotraj_gym.apps.figures`.
 """
 
-from ._registry import UnknownFigureError, figure, list_figures, register, save_figure
 from .trajectory_plot import joint_colors, plot_trajectory, shade_blends
 
-__all__ = [
-    "plot_trajectory",
-    "joint_colors",
-    "shade_blends",
-    "figure",
-    "save_figure",
-    "list_figures",
-    "register",
-    "UnknownFigureError",
-]
+__all__ = ["plot_trajectory", "joint_colors", "shade_blends"]

@@ -5,6 +5,11 @@ Each hazard figure shows, on the left, the arm's reachable workspace, the
 straight line and the arm following it, with the tool path of the
 joint-space plan for the same endpoints; on the right the joint angles and
 joint speeds of both plans over time, where the hazard shows.
+
+The hazard figures draw from data they are given: the arm (a planar 2R
+model: ``l1``, ``l2``, ``fk``, radii and limits) and the
+:class:`~robotraj_gym.planning.cartesian.PlanComparison` of its two plans;
+:mod:`robotraj_gym.apps.figures` builds both from the chapter's numbers.
 """
 
 from __future__ import annotations
@@ -13,14 +18,12 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ..chapter import FIG_7_1, FIG_7_2, FIG_7_3, FIG_7_4
-from ..planning import compare_joint_cartesian, lspb
+from ..chapter import FIG_7_1
+from ..planning import lspb
 from ..planning.cartesian import HAZARDS, PlanComparison
-from ..robots import Planar2R
-from ._registry import register
 from .trajectory_plot import joint_colors
 
-__all__ = ["fig_7_1", "fig_7_2", "fig_7_3", "fig_7_4", "hazard_case"]
+__all__ = ["fig_7_1", "plot_hazard"]
 
 _CARTESIAN_COLOR = "C3"
 _JOINT_COLOR = "C0"
@@ -39,7 +42,6 @@ def _draw_frame(ax, x: float, y: float, phi: float, size: float, alpha: float = 
         )
 
 
-@register("7.1", "a path A -> B -> C: tool poses (points with orientation), timed with LSPB")
 def fig_7_1() -> Figure:
     points = FIG_7_1["points"]
     tf, acc = FIG_7_1["segment_tf"], FIG_7_1["acc"]
@@ -72,16 +74,7 @@ def fig_7_1() -> Figure:
 
 
 # ---------------------------------------------------------- Figs 7.2 - 7.4
-def hazard_case(case) -> tuple[Planar2R, dict]:
-    """The 2R arm and the ``compare_joint_cartesian`` arguments of one of
-    the chapter constants ``FIG_7_2``, ``FIG_7_3``, ``FIG_7_4``."""
-    limits = case["joint_limits_deg"]
-    robot = Planar2R(case["l1"], case["l2"], joint_limits=None if limits is None else np.radians(limits))
-    kwargs = {"tf": case["tf"], "acc": case["acc"], "elbow": case["elbow"]}
-    return robot, {"pose0": case["start"], "pose1": case["goal"], **kwargs}
-
-
-def _draw_workspace(ax, robot: Planar2R) -> None:
+def _draw_workspace(ax, robot) -> None:
     ax.add_patch(Circle((0, 0), robot.outer_radius, color="C2", alpha=0.12, lw=0, label="reachable annulus"))
     ax.add_patch(Circle((0, 0), robot.outer_radius, fill=False, color="C2", lw=1))
     if robot.inner_radius > 0:
@@ -89,7 +82,7 @@ def _draw_workspace(ax, robot: Planar2R) -> None:
         ax.add_patch(Circle((0, 0), robot.inner_radius, fill=False, color="C2", lw=1, ls="--"))
 
 
-def _draw_arm(ax, robot: Planar2R, q, color, alpha: float = 1.0, lw: float = 3.0, label=None) -> None:
+def _draw_arm(ax, robot, q, color, alpha: float = 1.0, lw: float = 3.0, label=None) -> None:
     elbow = robot.l1 * np.array([np.cos(q[0]), np.sin(q[0])])
     tip = robot.fk(q)[:2]
     xs, ys = [0.0, elbow[0], tip[0]], [0.0, elbow[1], tip[1]]
@@ -109,7 +102,7 @@ def _hazard_instants(comparison: PlanComparison) -> list[int]:
     return sorted(set(marks))
 
 
-def _plot_workspace_panel(ax, robot: Planar2R, comparison: PlanComparison) -> None:
+def _plot_workspace_panel(ax, robot, comparison: PlanComparison) -> None:
     cart, joint = comparison.cartesian, comparison.joint
     _draw_workspace(ax, robot)
     line = cart.cartesian.position
@@ -144,7 +137,7 @@ def _mark_hazard(ax, comparison: PlanComparison) -> None:
         ax.axvline(report.peak_speed_time, color="k", ls="-.", lw=1)
 
 
-def _plot_joint_panels(ax_q, ax_v, robot: Planar2R, comparison: PlanComparison) -> None:
+def _plot_joint_panels(ax_q, ax_v, robot, comparison: PlanComparison) -> None:
     cart, joint = comparison.cartesian, comparison.joint
     colors = joint_colors(robot.n_joints)
     for j, color in enumerate(colors):
@@ -170,7 +163,7 @@ def _plot_joint_panels(ax_q, ax_v, robot: Planar2R, comparison: PlanComparison) 
     ax_v.set_xlabel("time (s)")
 
 
-def _draw_joint_limits(ax, robot: Planar2R, colors) -> None:
+def _draw_joint_limits(ax, robot, colors) -> None:
     for (lo, hi), color in zip(robot.joint_limits, colors):
         for bound in (lo, hi):
             if np.isfinite(bound):
@@ -180,9 +173,9 @@ def _draw_joint_limits(ax, robot: Planar2R, colors) -> None:
                 )
 
 
-def _hazard_figure(case, number: str, what: str) -> Figure:
-    robot, args = hazard_case(case)
-    comparison = compare_joint_cartesian(robot, args.pop("pose0"), args.pop("pose1"), **args)
+def plot_hazard(robot, comparison: PlanComparison, case, number: str, what: str) -> Figure:
+    """One of Figs. 7.2-7.4: the arm ``robot`` (planar 2R), the ``comparison`` of its
+    Cartesian and joint-space plans, the chapter constant ``case`` they came from."""
     fig = Figure(figsize=(12.0, 6.4), layout="constrained")
     grid = fig.add_gridspec(2, 2, width_ratios=[1.0, 1.25])
     ax_ws = fig.add_subplot(grid[:, 0])
@@ -200,7 +193,7 @@ def _hazard_figure(case, number: str, what: str) -> Figure:
     return fig
 
 
-def _arm_caption(robot: Planar2R, case) -> str:
+def _arm_caption(robot, case) -> str:
     text = f"2R arm, l1 = {robot.l1:g} m, l2 = {robot.l2:g} m, elbow {case['elbow']} at the start"
     if case["joint_limits_deg"] is not None:
         (lo1, hi1), (lo2, hi2) = case["joint_limits_deg"]
@@ -223,18 +216,3 @@ def _hazard_caption(comparison: PlanComparison) -> str:
         f"Cartesian: peak |θ̇{cart.peak_speed_joint + 1}| = {cart.peak_speed:.1f} rad/s "
         f"at t = {cart.peak_speed_time:.2f} s (joint space: {joint.peak_speed:.1f} rad/s)"
     )
-
-
-@register("7.2", "a straight line near a singularity of the 2R arm: joint speed spike")
-def fig_7_2() -> Figure:
-    return _hazard_figure(FIG_7_2, "7.2", "a Cartesian path close to a singularity")
-
-
-@register("7.3", "a straight line that leaves the 2R arm's workspace")
-def fig_7_3() -> Figure:
-    return _hazard_figure(FIG_7_3, "7.3", "a Cartesian path whose intermediate points are outside the workspace")
-
-
-@register("7.4", "a straight line that needs the 2R arm to change configuration")
-def fig_7_4() -> Figure:
-    return _hazard_figure(FIG_7_4, "7.4", "a Cartesian path that requires a configuration change")

@@ -6,13 +6,11 @@ from matplotlib.figure import Figure
 
 from ..chapter import EXAMPLE_7_1, FIG_7_6
 from ..planning import lspb
-from ._registry import register
 from .trajectory_plot import joint_colors, plot_trajectory, shade_blends
 
 __all__ = ["fig_7_6", "fig_7_7", "fig_7_8", "example_7_1"]
 
 
-@register("7.6", "two LSPB profiles for the same distance and duration, different accelerations")
 def fig_7_6() -> Figure:
     q0, qf, tf = FIG_7_6["q0"], FIG_7_6["qf"], FIG_7_6["tf"]
     fig = Figure(figsize=(7.0, 5.2), layout="constrained")
@@ -34,7 +32,6 @@ def fig_7_6() -> Figure:
     return fig
 
 
-@register("7.7", "blend time tb and halfway time th marked on one LSPB")
 def fig_7_7() -> Figure:
     q0, qf, tf, acc = EXAMPLE_7_1["q0"][0], EXAMPLE_7_1["qf"][0], EXAMPLE_7_1["tf"], EXAMPLE_7_1["acc"]
     traj = lspb(q0, qf, tf=tf, acc=acc)
@@ -65,7 +62,6 @@ def fig_7_7() -> Figure:
     return fig
 
 
-@register("7.8", "position, velocity and acceleration of one LSPB")
 def fig_7_8() -> Figure:
     q0, qf, tf, acc = EXAMPLE_7_1["q0"][0], EXAMPLE_7_1["qf"][0], EXAMPLE_7_1["tf"], EXAMPLE_7_1["acc"]
     traj = lspb(q0, qf, tf=tf, acc=acc)
@@ -74,7 +70,6 @@ def fig_7_8() -> Figure:
     )
 
 
-@register("example-7.1", "Example 7.1: both joints of the 2R arm with tb and vmax (Fig. 7.9)", "7.9")
 def example_7_1() -> Figure:
     traj = lspb(EXAMPLE_7_1["q0"], EXAMPLE_7_1["qf"], tf=EXAMPLE_7_1["tf"], acc=EXAMPLE_7_1["acc"])
     s = traj.sample()

@@ -1,8 +1,9 @@
 """Figures drawn from simulator runs: tracking plots and the chapter's Fig. 7.10.
 
-The data come from :class:`~robotraj_gym.sim.ExecutionLog` objects (plain
-arrays); only :func:`fig_7_10` runs the simulator, through
-:func:`robotraj_gym.sim.demo.figure_7_10_runs`, when it is drawn.
+Both draw from data they are given: :class:`~robotraj_gym.sim.ExecutionLog`
+objects (plain arrays) and, for Fig. 7.10, the runs that
+:func:`robotraj_gym.apps.sim_demo.figure_7_10_runs` executes. Nothing here
+runs the simulator.
 """
 
 from __future__ import annotations
@@ -11,10 +12,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from ._registry import register
 from .trajectory_plot import joint_colors
 
-__all__ = ["plot_tracking", "fig_7_10"]
+__all__ = ["plot_tracking", "plot_fig_7_10"]
 
 
 def plot_tracking(log, *, title: str | None = None) -> Figure:
@@ -102,11 +102,10 @@ def _joints_panel(ax, runs) -> None:
     ax.legend(loc="best", fontsize="x-small")
 
 
-@register("7.10", "via points steer the simulated 2R arm around an obstacle the straight move hits")
-def fig_7_10() -> Figure:
-    from ..sim.demo import figure_7_10_runs
-
-    runs = figure_7_10_runs()
+def plot_fig_7_10(runs) -> Figure:
+    """Fig. 7.10 from the two executed moves: ``runs`` has the logs ``straight`` and
+    ``via``, ``via_point`` (joints), ``obstacle_center``, ``obstacle_radius`` and
+    ``link_lengths`` (see :class:`robotraj_gym.apps.sim_demo.Fig710Runs`)."""
     fig = Figure(figsize=(11.0, 5.4), layout="constrained")
     ax_xy, ax_q = fig.subplots(1, 2, width_ratios=[1.25, 1])
     _workspace_panel(ax_xy, runs)

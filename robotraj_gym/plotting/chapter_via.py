@@ -14,7 +14,6 @@ from matplotlib.figure import Figure
 
 from ..chapter import FIG_7_5, FIG_7_11
 from ..planning import Trajectory, cubic_via, lspb_via
-from ._registry import register
 from .trajectory_plot import shade_blends
 
 __all__ = ["fig_7_5", "fig_7_11", "mark_via_points", "mark_acceleration_jumps", "draw_straight_segments"]
@@ -56,7 +55,6 @@ def draw_straight_segments(ax, times, values, **style) -> None:
     ax.plot(times, values, **{"color": "0.45", "lw": 1, "ls": "--", "label": "straight lines between points", **style})
 
 
-@register("7.5", "two cubic segments for one joint, the first ending at t = 5 s, with the acceleration jump marked")
 def fig_7_5() -> Figure:
     points, times = FIG_7_5["points"], FIG_7_5["times"]
     traj = cubic_via(points, times)
@@ -94,7 +92,6 @@ def fig_7_5() -> Figure:
     return fig
 
 
-@register("7.11", "a four-segment LSPB through via points B, C, D, with its blends marked")
 def fig_7_11() -> Figure:
     points, durations, acc = FIG_7_11["points"], FIG_7_11["durations"], FIG_7_11["acc"]
     traj = lspb_via(points, durations=durations, acc=acc)

@@ -1,7 +1,8 @@
 """Training and evaluating stable-baselines3 agents on the RoboTraj envs, and the baselines they face.
 
-* :func:`train` (``robotraj train``): SB3 PPO/SAC/TD3 with vectorised envs,
-  a learning curve on held-out seeds, model + config + curve written out;
+* :func:`train`: SB3 PPO/SAC/TD3 with vectorised envs, a learning curve on
+  held-out seeds, model + config + curve CSV written out (``robotraj train``,
+  :func:`robotraj_gym.apps.training.train`, also draws the curve's PNG);
 * :func:`evaluate_model`, :func:`evaluate_baseline` (``robotraj evaluate``):
   success, collision, duration and tracking error with 95% intervals on
   seeds never used in training.

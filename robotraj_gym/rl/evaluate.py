@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy import stats
 
 from .config import TEST_SEED_BASE
 
@@ -90,8 +91,6 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
 
 
 def _mean_interval(values: Sequence[float]) -> Metric:
-    from scipy import stats
-
     x = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
     if x.size == 0:
         return Metric(float("nan"), float("nan"), float("nan"))

@@ -1,4 +1,8 @@
-"""Train a stable-baselines3 agent on a RoboTraj env: model, config, learning curve."""
+"""Train a stable-baselines3 agent on a RoboTraj env: model, config, learning curve (CSV).
+
+The curve's picture is drawn by :func:`robotraj_gym.plotting.agents.plot_learning_curve`;
+``robotraj train`` (:func:`robotraj_gym.apps.training.train`) writes it beside the CSV.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import gymnasium as gym
+
+from .. import envs as _envs  # noqa: F401 - registers the RoboTraj/... ids (also in a fresh SubprocVecEnv worker)
 from .config import EVAL_SEED_BASE, TrainConfig
 from .evaluate import run_episodes, summarise
 
@@ -16,7 +23,7 @@ __all__ = ["train", "TrainResult", "load_model", "model_policy", "make_env_facto
 
 
 def _algorithm(name: str):
-    import stable_baselines3 as sb3
+    import stable_baselines3 as sb3  # lazy: stable-baselines3 (and torch) is the optional "rl" extra
 
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[name]
 
@@ -32,10 +39,6 @@ class _EnvFactory:
     env_kwargs: dict
 
     def __call__(self):
-        import gymnasium as gym
-
-        import robotraj_gym  # noqa: F401  (registers the ids in a fresh worker)
-
         return gym.make(self.env_id, **self.env_kwargs)
 
 
@@ -53,12 +56,14 @@ class TrainResult:
     model_path: Path
     config_path: Path
     curve_csv: Path
-    curve_png: Path
     final_success: float
     wall_seconds: float
+    curve: tuple = ()  # the curve.csv rows (dicts), for plotting.agents.plot_learning_curve
+    curve_png: Path | None = None  # written by apps.training.train (robotraj train)
 
 
 def _vector_env(config: TrainConfig):
+    # lazy: stable-baselines3 is the optional "rl" extra
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -68,7 +73,7 @@ def _vector_env(config: TrainConfig):
 
 
 def _curve_callback(config: TrainConfig, rows: list, csv_path: Path):
-    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.callbacks import BaseCallback  # lazy: the optional "rl" extra
 
     seeds = [EVAL_SEED_BASE + i for i in range(config.eval_episodes)]
     factory = make_env_factory(config.env_id, config.make_kwargs())
@@ -115,28 +120,6 @@ def _write_csv(rows: list, csv_path: Path) -> None:
         writer.writerows(rows)
 
 
-def _write_curve(rows: list, csv_path: Path, png_path: Path, title: str) -> None:
-    _write_csv(rows, csv_path)
-    from matplotlib.figure import Figure
-
-    steps = [r["timesteps"] for r in rows]
-    fig = Figure(figsize=(7, 4.5), layout="constrained")
-    ax = fig.subplots()
-    ax.plot(steps, [100 * r["success_rate"] for r in rows], "o-", color="C2", label="success (%)")
-    ax.plot(steps, [100 * r["collision_rate"] for r in rows], "s--", color="C3", label="collisions (%)")
-    ax.set_ylim(-2, 102)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("% of held-out episodes")
-    ax.grid(True, alpha=0.3)
-    twin = ax.twinx()
-    twin.plot(steps, [r["mean_return"] for r in rows], color="C0", alpha=0.6, label="mean return")
-    twin.set_ylabel("mean return")
-    lines = ax.get_lines() + twin.get_lines()
-    ax.legend(lines, [line.get_label() for line in lines], loc="lower right")
-    ax.set_title(title)
-    fig.savefig(png_path, dpi=110)
-
-
 def train(config: TrainConfig) -> TrainResult:
     """Train, evaluating on held-out seeds as it goes; write everything under ``config.out``."""
     out = Path(config.out)
@@ -149,14 +132,14 @@ def train(config: TrainConfig) -> TrainResult:
     formats = ["csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
     venv = _vector_env(config)
     rows: list = []
-    curve_csv, curve_png = out / "curve.csv", out / "curve.png"
+    curve_csv = out / "curve.csv"
     started = time.perf_counter()
-    import torch
+    import torch  # lazy: torch comes with the optional "rl" extra
 
     threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
     try:
-        from stable_baselines3.common.logger import configure
+        from stable_baselines3.common.logger import configure  # lazy: the optional "rl" extra
 
         model = _algorithm(config.algo)("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
         model.set_logger(configure(str(out / "sb3"), formats))
@@ -168,10 +151,10 @@ def train(config: TrainConfig) -> TrainResult:
     wall = time.perf_counter() - started
     model_path = out / "model.zip"
     model.save(model_path)
-    _write_curve(rows, curve_csv, curve_png, f"{config.algo.upper()} on {config.env_id} (seed {config.seed})")
+    _write_csv(rows, curve_csv)
     summary = {"final": rows[-1], "wall_seconds": wall}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return TrainResult(out, model_path, config_path, curve_csv, curve_png, float(rows[-1]["success_rate"]), wall)
+    return TrainResult(out, model_path, config_path, curve_csv, float(rows[-1]["success_rate"]), wall, tuple(rows))
 
 
 def load_model(path: str | Path):

@@ -49,7 +49,7 @@ _URDF_NAMES = ("ARMS", "ORIENTATION_TOL", "POSITION_TOL", "UrdfArm", "load_arm",
 
 def __getattr__(name: str):
     if name in _URDF_NAMES:
-        from . import urdf_arm
+        from . import urdf_arm  # lazy: the URDF arms load PyBullet; the 2R does not need it
 
         return getattr(urdf_arm, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..validation import choice, positive, positive_per_joint, stack_of
 from ._protocol import IKStep
 from .errors import WorkspaceError
 
@@ -44,29 +45,17 @@ LINK_WIDTH = 0.04
 
 
 def _as_q(q) -> np.ndarray:
-    arr = np.asarray(q, dtype=float)
-    if arr.shape[-1:] != (2,):
-        raise ValueError(f"q must have shape (2,) or (..., 2) for the two joints, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"q must be finite, got {arr.tolist()!r}")
-    return arr
+    return stack_of("q", q, 2, hint="one value for each of the two joints")
 
 
 def _as_xy(xy, name: str = "xy") -> np.ndarray:
-    arr = np.asarray(xy, dtype=float)
-    if arr.shape[-1:] != (2,):
-        raise ValueError(
-            f"{name} must be a planar position (x, y) of shape (2,) or (..., 2), got shape {arr.shape}"
-            " (the 2R arm's orientation is not free, so a pose is (x, y) only)"
-        )
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite, got {arr.tolist()!r}")
-    return arr
+    return stack_of(
+        name, xy, 2, what="a planar position (x, y)", hint="the 2R arm's orientation is not free, so a pose is (x, y) only"
+    )
 
 
 def _check_elbow(elbow) -> None:
-    if elbow not in _BRANCHES:
-        raise ValueError(f"elbow must be 'up' or 'down', got {elbow!r}")
+    choice("elbow", elbow, _BRANCHES)
 
 
 def _limits_array(joint_limits) -> np.ndarray:
@@ -81,10 +70,7 @@ def _limits_array(joint_limits) -> np.ndarray:
 
 
 def _positive_pair(value, name: str) -> np.ndarray:
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (2,)).copy()
-    if not (np.isfinite(arr).all() and (arr > 0).all()):
-        raise ValueError(f"{name} must be finite and > 0 (scalar or one per joint), got {arr.tolist()!r}")
-    return arr
+    return positive_per_joint(name, value, 2).copy()
 
 
 class Planar2R:
@@ -127,8 +113,7 @@ class Planar2R:
         link_masses=(1.0, 1.0),
     ):
         for name, length in (("l1", l1), ("l2", l2)):
-            if not (isinstance(length, (int, float, np.floating)) and 0.0 < float(length) < math.inf):
-                raise ValueError(f"{name} must be a finite length > 0, got {length!r}")
+            positive(name, length, what="a link length")
         self.l1 = float(l1)
         self.l2 = float(l2)
         self.joint_limits = _limits_array(joint_limits)

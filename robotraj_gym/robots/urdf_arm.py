@@ -23,6 +23,7 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 from scipy.spatial.transform import Rotation
 
+from ..validation import rigid_transform, stack_of
 from ._protocol import IKStep
 from .errors import IKError, WorkspaceError
 
@@ -174,13 +175,7 @@ class UrdfArm:
 
     # ----------------------------------------------------------- low level
     def _check_q(self, q) -> np.ndarray:
-        arr = np.asarray(q, dtype=float)
-        if arr.shape[-1:] != (self.n_joints,):
-            n = self.n_joints
-            raise ValueError(f"q must have shape ({n},) or (..., {n}) for {self.name}, got shape {arr.shape}")
-        if not np.isfinite(arr).all():
-            raise ValueError(f"q must be finite, got {arr.tolist()!r}")
-        return arr
+        return stack_of("q", q, self.n_joints, hint=f"one value per joint of {self.name}")
 
     def _set(self, q: np.ndarray) -> None:
         key = q.tobytes()
@@ -274,18 +269,8 @@ class UrdfArm:
 
     # ------------------------------------------------------------------- IK
     def _check_pose(self, pose, name: str = "pose") -> tuple[np.ndarray, Rotation]:
-        T = np.asarray(pose, dtype=float)
-        if T.shape != (4, 4):
-            raise ValueError(f"{name} must be a 4 x 4 homogeneous transform, got shape {T.shape}")
-        if not np.isfinite(T).all():
-            raise ValueError(f"{name} must be finite, got {T.tolist()!r}")
-        R = T[:3, :3]
-        off = np.abs(R.T @ R - np.eye(3)).max()
-        if off > 1e-6 or np.linalg.det(R) < 0 or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-12:
-            raise ValueError(
-                f"{name} is not a rigid transform (rotation part off orthonormal by {off:.3g}, last row {T[3].tolist()})"
-            )
-        return T[:3, 3].copy(), Rotation.from_matrix(R)
+        T = rigid_transform(name, pose)
+        return T[:3, 3].copy(), Rotation.from_matrix(T[:3, :3])
 
     def _errors(self, q, position, rotation) -> tuple[np.ndarray, float, float]:
         pos, rot = self._frame(q, self.ee_link_index)

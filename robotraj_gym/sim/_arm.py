@@ -16,6 +16,7 @@ import pybullet
 
 from ..chapter import EXAMPLE_7_1_ARM
 from ..robots import ARMS, Planar2R, load_arm
+from ..validation import positive_per_joint
 
 __all__ = ["SimArm", "resolve_robot", "ROBOT_NAMES", "PLANAR_BASE_HEIGHT"]
 
@@ -146,13 +147,8 @@ class SimArm:
         return [by_name[name] for name in self.model.joint_names]
 
     def _efforts(self) -> list[float]:
-        effort = np.asarray(self.model.effort_limits, dtype=float)
-        if effort.shape != (self.n_joints,) or not (np.isfinite(effort).all() and (effort > 0).all()):
-            # A zero effort would leave the motors unable to move the arm at all.
-            raise ValueError(
-                f"effort_limits of {self.model!r} must be finite and > 0 for every joint, got {effort.tolist()}"
-            )
-        return effort.tolist()
+        # A zero effort would leave the motors unable to move the arm at all.
+        return positive_per_joint(f"effort_limits of {self.model!r}", self.model.effort_limits, self.n_joints).tolist()
 
     def _ee_link(self) -> int:
         index = getattr(self.model, "ee_link_index", None)

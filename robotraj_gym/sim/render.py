@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
+from ..validation import in_range
+
 __all__ = ["Camera", "default_camera", "render", "record", "record_frames", "write_frames", "RENDERERS"]
 
 RENDERERS = ("tiny", "egl")
@@ -114,7 +116,7 @@ def project(points: np.ndarray, camera: Camera, width: int, height: int) -> np.n
 
 
 def _draw_polyline(image: np.ndarray, pixels: np.ndarray, color, width: int = 2) -> np.ndarray:
-    from PIL import Image, ImageDraw
+    from PIL import Image, ImageDraw  # lazy: Pillow is no declared dependency (it comes with matplotlib)
 
     keep = np.isfinite(pixels).all(axis=1)
     if keep.sum() < 2:
@@ -137,7 +139,7 @@ def write_frames(path, frames: list[np.ndarray], fps: float) -> None:
     """Write RGB frames ``(H, W, 3)`` as a GIF (or MP4 when a writer is installed) at ``fps``."""
     path = Path(path)
     try:
-        import imageio.v3 as iio
+        import imageio.v3 as iio  # lazy: imageio is optional (the all extra)
     except ImportError as exc:
         raise ImportError("record() needs imageio: pip install imageio (or robotraj-gym[all])") from exc
     options = _writer_options(path, fps)
@@ -205,7 +207,4 @@ def record_frames(
 
 
 def _fps(fps) -> float:
-    value = float(fps)
-    if not (np.isfinite(value) and 0.0 < value <= 1000.0):
-        raise ValueError(f"fps must be in (0, 1000], got {fps!r}")
-    return value
+    return in_range("fps", fps, 0.0, 1000.0, low_open=True)

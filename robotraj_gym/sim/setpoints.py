@@ -24,11 +24,10 @@ final position at rest (what a :class:`Trajectory` does after its end).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..planning import Samples, Trajectory
+from ..validation import positive
 
 __all__ = ["setpoints", "check_servo_period"]
 
@@ -38,13 +37,7 @@ _GRID_RTOL = 1e-9
 
 def check_servo_period(servo_dt) -> float:
     """``servo_dt`` as a float, or ``ValueError`` unless finite and > 0."""
-    try:
-        value = float(servo_dt)
-    except (TypeError, ValueError):
-        raise ValueError(f"servo_dt must be a number of seconds, got {servo_dt!r}") from None
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"servo_dt must be finite and > 0 (the chapter uses 0.005 s), got {servo_dt!r}")
-    return value
+    return positive("servo_dt", servo_dt, hint="seconds; the chapter uses 0.005 s")
 
 
 def _as_trajectory(program) -> Trajectory | None:

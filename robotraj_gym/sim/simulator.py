@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import sys
 import time
@@ -16,11 +15,14 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from ..planning import SERVO_PERIOD, Samples
-from ._arm import ROBOT_NAMES, SimArm, resolve_robot, robot_label
+from ..validation import choice, in_range, integer, number, positive, vector
+from ._arm import SimArm, resolve_robot, robot_label
 from ._loop import CONTROL_MODES, ServoRun
 from ._monitor import ContactMonitor, travel_bound
 from ._servo import commands_for
 from .log import ExecutionLog
+from .render import record as _record
+from .render import render as _render
 from .setpoints import check_servo_period, setpoints
 
 __all__ = ["Simulator", "GuiUnavailableError", "MODES", "check_gui", "Prepared"]
@@ -44,37 +46,8 @@ class Prepared(NamedTuple):
     control: str
 
 
-def _check_choice(value, choices, name: str) -> str:
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, choices))}, got {value!r}")
-    return value
-
-
-def _positive(value, name: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not (math.isfinite(number) and number > 0.0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return number
-
-
-def _fraction(value, name: str) -> float:
-    number = _positive(value, name)
-    if number > 1.0:
-        raise ValueError(f"{name} is a normalised PyBullet gain and must be in (0, 1], got {value!r}")
-    return number
-
-
-def _vector(value, size: int, name: str, *, positive: bool = False) -> np.ndarray:
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.size == 1 and size > 1:
-        arr = np.repeat(arr, size)
-    if arr.shape != (size,) or not np.isfinite(arr).all() or (positive and (arr <= 0).any()):
-        rule = "finite and > 0" if positive else "finite"
-        raise ValueError(f"{name} must be {size} {rule} numbers, got {np.asarray(value).tolist()!r}")
-    return arr
+def _gain(name: str, value) -> float:
+    return in_range(name, value, 0.0, 1.0, low_open=True, what="a normalised PyBullet gain")
 
 
 def check_gui() -> None:
@@ -166,25 +139,19 @@ class Simulator:
         gravity: float = 9.81,
         realtime: bool | None = None,
     ):
-        self.mode = _check_choice(mode, MODES, "mode")
+        self.mode = choice("mode", mode, MODES)
         self.servo_dt = check_servo_period(servo_dt)
-        if isinstance(physics_substeps, bool) or not isinstance(physics_substeps, (int, np.integer)) or physics_substeps < 1:
-            raise ValueError(f"physics_substeps must be an integer >= 1, got {physics_substeps!r}")
-        self.physics_substeps = int(physics_substeps)
-        self.control = _check_choice(control, CONTROL_MODES, "control")
-        kp_ct, kd_ct = _vector(torque_gains, 2, "torque_gains", positive=True).tolist()
+        self.physics_substeps = integer("physics_substeps", physics_substeps, low=1)
+        self.control = choice("control", control, CONTROL_MODES)
+        kp_ct, kd_ct = vector("torque_gains", torque_gains, 2, positive=True).tolist()
         self.gains = {
-            "position_gain": _fraction(position_gain, "position_gain"),
-            "velocity_gain": _fraction(velocity_gain, "velocity_gain"),
+            "position_gain": _gain("position_gain", position_gain),
+            "velocity_gain": _gain("velocity_gain", velocity_gain),
             "torque_gains": (kp_ct, kd_ct),
         }
         self.self_collision = bool(self_collision)
         self.realtime = (mode == "gui") if realtime is None else bool(realtime)
-        if isinstance(robot, str) and robot not in ROBOT_NAMES:
-            raise ValueError(f"unknown robot {robot!r}; known robots: {', '.join(ROBOT_NAMES)} (or pass a robot object)")
-        gravity = float(gravity)
-        if not math.isfinite(gravity):
-            raise ValueError(f"gravity must be finite, got {gravity!r}")
+        gravity = number("gravity", gravity)
         self.robot = resolve_robot(robot)
         self._owns_robot = self.robot is not robot  # made here from a name: closed with the simulator
         self.robot_name = robot_label(self.robot)
@@ -279,9 +246,9 @@ class Simulator:
                 c.resetJointState(self.arm.body, index, s[0], s[1])
 
     def _add_static(self, kind: str, shape_args: dict, position, orientation, color) -> int:
-        position = _vector(position, 3, "position").tolist()
+        position = vector("position", position, 3).tolist()
         orientation = (0.0, 0.0, 0.0, 1.0) if orientation is None else _unit_quaternion(orientation)
-        rgba = _vector(_OBSTACLE_COLOR if color is None else color, 4, "color").tolist()
+        rgba = vector("color", _OBSTACLE_COLOR if color is None else color, 4).tolist()
         c = self.client
 
         def create():
@@ -295,18 +262,18 @@ class Simulator:
 
     def add_sphere(self, position, radius: float, *, color=None) -> int:
         """A fixed sphere obstacle at ``position`` (m, world frame); returns its id."""
-        radius = _positive(radius, "radius")
+        radius = positive("radius", radius)
         return self._add_static("sphere", {"shapeType": pybullet.GEOM_SPHERE, "radius": radius}, position, None, color)
 
     def add_box(self, position, half_extents, *, orientation=None, color=None) -> int:
         """A fixed box obstacle (half sizes in m, ``orientation`` a quaternion x, y, z, w); returns its id."""
-        half = _vector(half_extents, 3, "half_extents", positive=True).tolist()
+        half = vector("half_extents", half_extents, 3, positive=True).tolist()
         return self._add_static("box", {"shapeType": pybullet.GEOM_BOX, "halfExtents": half}, position, orientation, color)
 
     def move_obstacle(self, obstacle: int, position, orientation=None) -> None:
         """Move an obstacle (cheaper than removing and adding one: PyBullet never frees removed shapes)."""
         self._require_obstacle(obstacle)
-        position = _vector(position, 3, "position").tolist()
+        position = vector("position", position, 3).tolist()
         quat = (0.0, 0.0, 0.0, 1.0) if orientation is None else _unit_quaternion(orientation)
         self._rebase(lambda: self.client.resetBasePositionAndOrientation(obstacle, position, quat))
 
@@ -331,7 +298,7 @@ class Simulator:
 
         With ``q`` the arm is then placed at ``q`` (rad), at rest.
         """
-        target = None if q is None else _vector(q, self.n_joints, "q")
+        target = None if q is None else vector("q", q, self.n_joints)
         self.client.restoreState(self._state)
         if target is not None:
             self.arm.go_to(target)
@@ -381,7 +348,7 @@ class Simulator:
 
     def prepare(self, program, *, control: str | None = None) -> "Prepared":
         """Setpoints and motor commands of ``program``: every check happens here, nothing changes."""
-        control = _check_choice(self.control if control is None else control, CONTROL_MODES, "control")
+        control = choice("control", self.control if control is None else control, CONTROL_MODES)
         samples = setpoints(program, self.servo_dt, self.n_joints)
         commands = commands_for(control, samples, self.servo_dt, self.physics_substeps, self.gains)
         return Prepared(samples, commands, control)
@@ -467,15 +434,11 @@ class Simulator:
     # ------------------------------------------------------------- rendering
     def render(self, width: int = 320, height: int = 240, camera=None) -> np.ndarray:
         """An RGB image ``(height, width, 3)`` uint8 of the scene, headless (see :mod:`robotraj_gym.sim.render`)."""
-        from .render import render
-
-        return render(self, width, height, camera)
+        return _render(self, width, height, camera)
 
     def record(self, program, path, **options) -> ExecutionLog:
         """Execute ``program`` and write a GIF (or MP4) of it to ``path`` (see :func:`robotraj_gym.sim.render.record`)."""
-        from .render import record
-
-        return record(self, program, path, **options)
+        return _record(self, program, path, **options)
 
     # ------------------------------------------------------------- lifetime
     def close(self) -> None:
@@ -507,7 +470,7 @@ class Simulator:
 
 
 def _unit_quaternion(value) -> list[float]:
-    quat = _vector(value, 4, "orientation")
+    quat = vector("orientation", value, 4)
     norm = float(np.linalg.norm(quat))
     if norm == 0.0:
         raise ValueError("orientation must be a non-zero quaternion (x, y, z, w)")

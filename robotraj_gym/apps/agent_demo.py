@@ -15,14 +15,20 @@ learned via points do on the simulated motors.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+import gymnasium as gym
 import numpy as np
 
-from .baselines import baseline_policy
-from .evaluate import held_out_seeds
+from .. import envs as _envs  # noqa: F401 - registers the RoboTraj/... ids
+from ..planning import Samples
+from ..plotting.agents import episode_verdict, plot_agent_episodes
+from ..rl import baseline_policy, held_out_seeds, load_model, model_policy
+from ..sim import check_gui
+from ..sim.render import record_frames, write_frames
 
 __all__ = ["AgentEpisode", "AgentDemo", "agent_demo"]
 
@@ -59,34 +65,10 @@ def _summary(info: dict, reward: float) -> dict:
     }
 
 
-def _verdict(s: dict) -> str:
-    if s["infeasible"]:
-        return "infeasible plan"
-    word = "success" if s["success"] else ("collision" if s["collision"] else "missed the goal")
-    return f"{word}, {s['duration']:.2f} s"
-
-
 def _play(env, seed: int, policy) -> tuple[dict, np.ndarray, object, bool | None]:
     obs, reset_info = env.reset(seed=seed)
     _, reward, _, _, info = env.step(policy(obs, env.unwrapped))
     return _summary(info, reward), env.render(), info.get("log"), reset_info.get("blocked")
-
-
-def _figure(episodes: list[AgentEpisode], title: str):
-    from matplotlib.figure import Figure
-
-    rows = len(episodes)
-    fig = Figure(figsize=(8.0, 3.1 * rows + 0.6), layout="constrained")
-    axes = np.atleast_2d(fig.subplots(rows, 2))
-    for row, ep in zip(axes, episodes):
-        for ax, frame, label, s in ((row[0], ep.straight_frame, "straight", ep.straight), (row[1], ep.learned_frame, "learned", ep.learned)):
-            ax.imshow(frame)
-            ax.set_xticks([])
-            ax.set_yticks([])
-            color = "C2" if s["success"] else "C3"
-            ax.set_title(f"seed {ep.seed} - {label}: {_verdict(s)}", fontsize=9, color=color)
-    fig.suptitle(title, fontsize=11)
-    return fig
 
 
 def agent_demo(
@@ -106,11 +88,6 @@ def agent_demo(
     as one GIF to ``gif``; ``gui`` replays them in PyBullet's window. Returns
     what happened per episode.
     """
-    import gymnasium as gym
-
-    from ..sim import check_gui
-    from .train import load_model, model_policy
-
     if int(episodes) < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes!r}")
     if gui:
@@ -126,7 +103,7 @@ def agent_demo(
             base, base_frame, _, blocked = _play(env, s, straight)
             mine, frame, log, _ = _play(env, s, learned)
             played.append(AgentEpisode(s, blocked, mine, base, frame, base_frame, log))
-            echo(f"seed {s}{' (straight move blocked)' if blocked else ''}: straight {_verdict(base)}; learned {_verdict(mine)}")
+            echo(f"seed {s}{' (straight move blocked)' if blocked else ''}: straight {episode_verdict(base)}; learned {episode_verdict(mine)}")
             if gif is not None and log is not None:
                 frames += _replay_frames(env, log)
     finally:
@@ -137,11 +114,9 @@ def agent_demo(
         figure_path.parent.mkdir(parents=True, exist_ok=True)
         algo = config.algo.upper() if config else "model"
         title = f"{algo} on {env_id}: held-out episodes, straight move vs learned via points" + ("" if physics else " (ideal tracking)")
-        _figure(played, title).savefig(figure_path, dpi=100)
+        plot_agent_episodes(played, title).savefig(figure_path, dpi=100)
         echo(f"wrote {figure_path}")
     if gif is not None:
-        from ..sim.render import write_frames
-
         if frames:
             gif_path = Path(gif)
             write_frames(gif_path, frames, frame_rate)
@@ -155,9 +130,6 @@ def agent_demo(
 
 def _replay_frames(env, log) -> list:
     """The learned run again, frame by frame, on the env's own simulator (obstacles of the episode in place)."""
-    from ..planning import Samples
-    from ..sim.render import record_frames
-
     sim = env.unwrapped._world.sim
     program = Samples(log.t, log.q_des, log.qd_des, log.qdd_des)
     _, frames, _ = record_frames(sim, program, fps=20.0, width=_FRAME[0], height=_FRAME[1])
@@ -165,10 +137,6 @@ def _replay_frames(env, log) -> list:
 
 
 def _replay_in_gui(env_id: str, kwargs: dict, seeds: list, policy) -> None:
-    import time
-
-    import gymnasium as gym
-
     env = gym.make(env_id, render_mode="human", **kwargs)
     try:
         for s in seeds:

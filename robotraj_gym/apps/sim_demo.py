@@ -1,4 +1,4 @@
-"""Demos on the simulated arms: what ``robotraj demo`` and ``robotraj figure 7.10`` run.
+"""Demos on the simulated arms: what ``robotraj demo example-7.1`` and ``robotraj figure 7.10`` run.
 
 * :func:`example_7_1`: the chapter's Example 7.1 planned with :func:`lspb`
   (degrees turned into radians) and executed on the simulated 2R arm; it
@@ -7,11 +7,12 @@
   PyBullet window on request).
 * :func:`figure_7_10_runs`: the two moves of Fig. 7.10, a straight
   joint-space LSPB that hits an obstacle and a via-point LSPB around it,
-  both executed; :mod:`robotraj_gym.plotting.chapter_sim` draws them.
+  both executed; :func:`robotraj_gym.plotting.chapter_sim.plot_fig_7_10` draws them.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -19,9 +20,10 @@ from typing import Callable
 import numpy as np
 
 from ..chapter import EXAMPLE_7_1, FIG_7_10
-from ..planning import Trajectory, lspb
-from .log import ExecutionLog
-from .simulator import Simulator, check_gui
+from ..planning import Trajectory, lspb, lspb_via
+from ..plotting.chapter_sim import plot_tracking
+from ..sim import ExecutionLog, Simulator, check_gui
+from ..sim.render import default_camera
 
 __all__ = ["DEMOS", "DemoResult", "example_7_1", "plan_example_7_1", "Fig710Runs", "figure_7_10_runs", "run_demo"]
 
@@ -62,11 +64,7 @@ def _report_example_7_1(traj: Trajectory, log: ExecutionLog) -> list[str]:
 
 
 def _show_in_gui(traj: Trajectory) -> None:
-    import time
-
     with Simulator("planar2r", mode="gui") as gui:
-        from .render import default_camera
-
         cam = default_camera(gui)
         gui.client.resetDebugVisualizerCamera(cam.distance, cam.yaw, cam.pitch, list(cam.target))
         gui.execute(traj)
@@ -94,8 +92,6 @@ def example_7_1(out=None, gif=None, gui: bool = False, *, echo: Callable[[str], 
         echo(line)
     figure_path = None
     if out is not None:
-        from ..plotting.chapter_sim import plot_tracking  # matplotlib only when a figure is wanted
-
         figure_path = Path(out)
         figure_path.parent.mkdir(parents=True, exist_ok=True)
         plot_tracking(log, title="Example 7.1 on the simulated 2R arm: desired vs measured").savefig(figure_path, dpi=120)
@@ -133,8 +129,6 @@ class Fig710Runs:
 
 
 def _fig_7_10_plans() -> tuple[Trajectory, Trajectory]:
-    from ..planning import lspb_via
-
     rad = np.radians
     q0, qf, via = rad(FIG_7_10["q0"]), rad(FIG_7_10["qf"]), rad(FIG_7_10["via"])
     total = float(sum(FIG_7_10["durations"]))
