@@ -184,3 +184,16 @@ def test_a_test_bug_is_the_graders_error_and_a_raised_runtime_error_the_tests():
     other = TestSpec(name="other", points=1, func=raises_runtime_error, params=("student",))
     fraction, message, error = runner._run_test(other, student, None)
     assert fraction == 0 and error is None and "the test raised RuntimeError" in message
+
+
+def test_prints_while_answering_are_discarded(capsys):
+    """A graded call's prints go nowhere: megabytes per call would otherwise exceed the message bound."""
+    def chatty(x):
+        print("y" * 100_000)
+        return x + 1
+
+    reply = json.loads(_kernel_rpc.answer({"chatty": chatty}, wire.plain_request("call", "chatty", [41], {})))
+    assert reply == {"ok": True, "value": 42}
+    assert capsys.readouterr().out == ""
+    print("printing works again")
+    assert capsys.readouterr().out == "printing works again\n"

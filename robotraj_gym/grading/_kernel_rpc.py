@@ -288,8 +288,39 @@ def _evaluate(namespace, request):
     return target(*args, **kwargs)
 
 
+class _Discard:
+    """Where the student's prints go while a request is answered: nowhere.
+
+    The grader reads only the reply, and a function that prints a lot
+    (megabytes per call, times a batch of inputs) would otherwise send
+    messages over the grader's size bound and lose its own answer with them.
+    """
+
+    def write(self, text):
+        return len(text) if _is(text, str) else 0
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return False
+
+
+_DISCARD = _Discard()
+_sys_module = __import__("sys")
+
+
 def answer(namespace, request):
-    """The JSON reply for one request evaluated in ``namespace``."""
+    """The JSON reply for one request evaluated in ``namespace`` (its prints discarded)."""
+    saved = _sys_module.stdout, _sys_module.stderr
+    _sys_module.stdout = _sys_module.stderr = _DISCARD
+    try:
+        return _answer(namespace, request)
+    finally:
+        _sys_module.stdout, _sys_module.stderr = saved
+
+
+def _answer(namespace, request):
     try:
         value = _evaluate(namespace, request)
         return '{"ok":true,"value":' + _encode(value, [int(request.get("max_items", 1000000))], 0) + "}"
