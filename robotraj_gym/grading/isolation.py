@@ -317,9 +317,3 @@ def require(python: str = sys.executable) -> None:
     problem = _probe(python, kernel_uid())
     if problem is not None:
         raise SandboxUnavailableError(f"kernels cannot be isolated on this system: {problem}; {INSTALL_HINT}")
-
-
-def unsafe_report(reason: str) -> dict:
-    """What a report says when kernels ran without bubblewrap."""
-    return {"mode": "unsafe", "unsafe_sandbox": True, "why": reason,
-            "namespaces": [], "network": "the host's", "filesystem": "the host's, narrowed by Landlock where available"}

@@ -494,8 +494,7 @@ class SandboxKernel:
         if self.context is not None:
             self.context.destroy(linger=0)
             self.context = None
-        if not os.environ.get("ROBOTRAJ_KEEP_KERNEL_DIRS"):
-            shutil.rmtree(self.base, ignore_errors=True)
+        shutil.rmtree(self.base, ignore_errors=True)
 
     async def _restart(self, why: str, deadline: float) -> None:
         """New kernel, then replay the cells that ran before (their outputs are not kept)."""
