@@ -33,12 +33,11 @@ import numpy as np
 import pybullet
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import compare, markdown_table  # noqa: E402
+import gymnasium as gym
+from _timing import compare, markdown_table
 
-import gymnasium as gym  # noqa: E402
-
-import robotraj_gym.envs  # noqa: E402,F401 - registers the ids
-from robotraj_gym.sim import setpoints  # noqa: E402
+import robotraj_gym.envs  # noqa: F401 - registers the ids
+from robotraj_gym.sim import setpoints
 
 
 def _bare_loop(sim, samples, *, read_contacts: bool):
@@ -49,7 +48,12 @@ def _bare_loop(sim, samples, *, read_contacts: bool):
     kp, kd = [sim.gains["position_gain"]] * n, [sim.gains["velocity_gain"]] * n
     q, qd = samples.q.tolist(), samples.qd.tolist()
     substeps = range(sim.physics_substeps)
-    set_motors, step, read, contacts = pybullet.setJointMotorControlArray, pybullet.stepSimulation, pybullet.getJointStates, pybullet.getContactPoints
+    set_motors, step, read, contacts = (
+        pybullet.setJointMotorControlArray,
+        pybullet.stepSimulation,
+        pybullet.getJointStates,
+        pybullet.getContactPoints,
+    )
     mode = pybullet.POSITION_CONTROL
 
     def run():
@@ -77,12 +81,12 @@ def physics_rows():
         samples = setpoints(env.plan(action, env._scenario.start, env._scenario.goal)[0], sim.servo_dt, sim.n_joints)
         name = env_id.split("/")[1]
 
-        def ours():
+        def ours(env=env, action=action):
             env.step(action)
 
         trajectory = env.plan(action, env._scenario.start, env._scenario.goal)[0]
         peers = (
-            ("Simulator.execute", lambda: sim.execute(trajectory)),
+            ("Simulator.execute", lambda sim=sim, trajectory=trajectory: sim.execute(trajectory)),
             ("bare loop", _bare_loop(sim, samples, read_contacts=False)),
             ("bare loop + contacts", _bare_loop(sim, samples, read_contacts=True)),
         )
@@ -97,7 +101,7 @@ def physics_rows():
 def panda_gym_rate():
     """Simulated s per wall s of panda-gym's PandaReachJoints-v3, or the reason it cannot be measured."""
     try:
-        import panda_gym  # noqa: F401
+        import panda_gym
 
         env = gym.make("PandaReachJoints-v3")
         env.reset(seed=0)
@@ -113,7 +117,7 @@ def panda_gym_rate():
             rounds.append(50 * dt / (time.perf_counter() - start))
         env.close()
         return statistics.median(rounds), f"panda-gym {panda_gym.__version__}, dt {dt:g} s per step"
-    except Exception as exc:  # noqa: BLE001 - whatever stops it is the answer
+    except Exception as exc:
         return None, f"not measured: {type(exc).__name__}: {str(exc)[:120]}"
 
 
@@ -153,7 +157,9 @@ def kinematic_rows():
 
 def main() -> None:
     rows, rates = physics_rows()
-    print("Physics: env step against the bare PyBullet loop (same client, bodies and setpoints; ratio = env speed / loop speed)\n")
+    print(
+        "Physics: env step against the bare PyBullet loop (same client, bodies and setpoints; ratio = env speed / loop speed)\n"
+    )
     print(markdown_table(rows))
     print("\n| case | reference | env (sim s / wall s) | reference (sim s / wall s) |\n|---|---|---:|---:|")
     for case, label, ours, peer in rates:

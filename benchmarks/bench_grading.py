@@ -26,8 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from robotraj_gym.grading import Limits, grade
-from robotraj_gym.grading import isolation
+from robotraj_gym.grading import Limits, grade, isolation
 from robotraj_gym.grading.kernel import SandboxKernel
 
 FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "grading"
@@ -56,6 +55,7 @@ def _time_grade(submissions, jobs: int, root: Path, unsafe: bool = False) -> flo
 
 def _kernel_start(mode: str, root: Path) -> float:
     """Seconds until a fresh kernel answers kernel_info (agent installed), then it is closed."""
+
     async def run() -> float:
         kernel = SandboxKernel(root, FIXTURES / "submissions" / "correct.ipynb", Limits(isolation=mode), [])
         start = time.perf_counter()
@@ -63,6 +63,7 @@ def _kernel_start(mode: str, root: Path) -> float:
         seconds = time.perf_counter() - start
         await kernel.close()
         return seconds
+
     return asyncio.run(run())
 
 
@@ -75,8 +76,13 @@ def _bare_bwrap(wrapped: bool, root: Path) -> float:
         read, write = os.pipe()
         os.close(write)
         launch = isolation.bwrap_command(
-            kernel_argv=argv, channel_dir=str(root), submission_fd=read, submission_name="x.ipynb",
-            disk_bytes=1 << 20, env=isolation.kernel_environment(), uid=None,
+            kernel_argv=argv,
+            channel_dir=str(root),
+            submission_fd=read,
+            submission_name="x.ipynb",
+            disk_bytes=1 << 20,
+            env=isolation.kernel_environment(),
+            uid=None,
         )
         argv, fds = launch.argv, launch.pass_fds
     start = time.perf_counter()

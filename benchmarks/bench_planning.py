@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import compare, markdown_table  # noqa: E402
+from _timing import compare, markdown_table
 
 warnings.filterwarnings("ignore")
 import roboticstoolbox as rtb  # noqa: E402
@@ -32,7 +32,7 @@ V_MAX = np.full(N_JOINTS, 1.5)
 
 
 def grid(tf: float) -> np.ndarray:
-    return np.linspace(0.0, tf, int(round(tf / DT)) + 1)
+    return np.linspace(0.0, tf, round(tf / DT) + 1)
 
 
 def lspb_vs_rtb(tf: float):
@@ -43,7 +43,7 @@ def lspb_vs_rtb(tf: float):
         return lspb(Q0, QF, tf=tf, v_max=speed).sample(DT)
 
     def peer():
-        return rtb.mtraj(rtb.trapezoidal, Q0, QF, np.linspace(0.0, tf, int(round(tf / DT)) + 1))
+        return rtb.mtraj(rtb.trapezoidal, Q0, QF, np.linspace(0.0, tf, round(tf / DT) + 1))
 
     assert np.allclose(ours().q, peer().q, atol=1e-9)
     return compare(f"LSPB 7 joints, {tf:g} s ({len(grid(tf))} samples)", ours, "rtb mtraj(trapezoidal)", peer, 40)
@@ -54,7 +54,7 @@ def quintic_vs_rtb(tf: float):
         return quintic(Q0, QF, tf).sample(DT)
 
     def peer():
-        return rtb.jtraj(Q0, QF, np.linspace(0.0, tf, int(round(tf / DT)) + 1))
+        return rtb.jtraj(Q0, QF, np.linspace(0.0, tf, round(tf / DT) + 1))
 
     a, b = ours(), peer()
     assert np.allclose(a.q, b.q, atol=1e-9) and np.allclose(a.qdd, b.qdd, atol=1e-7)
@@ -96,9 +96,7 @@ def lspb_vs_ruckig(tf: float):
     s = ours()
     assert abs(s.t[-1] - duration) < 1e-6
     assert np.allclose(s.q[100], states[100][0], atol=1e-6)  # the same profile, not just the duration
-    return compare(
-        f"min-time LSPB 7 joints, same move, {duration:.3g} s", ours, "Ruckig calculate + at_time", peer, 2
-    )
+    return compare(f"min-time LSPB 7 joints, same move, {duration:.3g} s", ours, "Ruckig calculate + at_time", peer, 2)
 
 
 def lspb_vs_ruckig_distinct_blends(scale: float):
@@ -120,7 +118,9 @@ def lspb_vs_ruckig_distinct_blends(scale: float):
 
 # Five points (start, three via points, goal) for the via-point cases: a path
 # that bends differently for every joint, so each joint blends for its own time.
-VIA = Q0 + np.outer([0.0, 0.25, 0.5, 0.75, 1.0], QF - Q0) + 0.4 * np.outer([0, 1, -1, 1, 0], np.cos(np.arange(N_JOINTS)))
+VIA = (
+    Q0 + np.outer([0.0, 0.25, 0.5, 0.75, 1.0], QF - Q0) + 0.4 * np.outer([0, 1, -1, 1, 0], np.cos(np.arange(N_JOINTS)))
+)
 VIA_DURATIONS = np.array([1.0, 0.8, 0.8, 1.0])
 VIA_ACC = 12.0
 
@@ -151,7 +151,9 @@ def via_vs_rtb(scale: float):
     assert np.allclose(b.arrive, plan.via_times[1:], atol=len(VIA) * DT) and abs(len(a.t) - len(b.t)) <= len(VIA)
     inside = (b.t > plan.via_times[2] + tacc) & (b.t < plan.via_times[3] - tacc)  # interior segment 2
     assert np.allclose(b.qd[inside], plan.v[2], atol=1e-9)
-    return compare(f"LSPB via 5 points x 7 joints, {plan.duration:g} s ({len(a.t)} samples)", ours, "rtb mstraj", peer, 50)
+    return compare(
+        f"LSPB via 5 points x 7 joints, {plan.duration:g} s ({len(a.t)} samples)", ours, "rtb mstraj", peer, 50
+    )
 
 
 def ruckig_through(points, velocities, v_max, a_max):

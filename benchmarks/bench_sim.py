@@ -30,11 +30,11 @@ import numpy as np
 import pybullet
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _timing import calls_for, per_call  # noqa: E402
+from _timing import calls_for, per_call
 
-from robotraj_gym import rad  # noqa: E402
-from robotraj_gym.planning import lspb  # noqa: E402
-from robotraj_gym.sim import Simulator  # noqa: E402
+from robotraj_gym import rad
+from robotraj_gym.planning import lspb
+from robotraj_gym.sim import Simulator
 
 TARGET = 0.90
 ROUNDS = 25

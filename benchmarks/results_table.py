@@ -41,7 +41,11 @@ def table(runs: Path) -> str:
             if not path.exists():
                 continue
             r = json.loads(path.read_text())
-            name = f"{label} ({config['algo'].upper()}, {config['timesteps'] // 1000}k steps)" if label.startswith("learned") else label
+            name = (
+                f"{label} ({config['algo'].upper()}, {config['timesteps'] // 1000}k steps)"
+                if label.startswith("learned")
+                else label
+            )
             lines.append(
                 f"| {r['env_id'].split('/')[-1]} | {name} | {_rate(r['success'])} | {_rate(r['collision'])} | "
                 f"{_mean(r['duration'])} | {_mean(r['episode_return'])} |"
@@ -67,12 +71,17 @@ def plot(runs: Path, png: Path, env_id: str = "RoboTraj/ViaPoint2R-v0") -> None:
         rows = list(csv.DictReader((run / "curve.csv").open()))
         steps = [0] + [int(r["timesteps"]) for r in rows]
         success = [float("nan")] + [100 * float(r["success_rate"]) for r in rows]
-        ax.plot(steps[1:], success[1:], "o-", label=f"{config['algo'].upper()} ({config['n_envs']} env, seed {config['seed']})")
+        ax.plot(
+            steps[1:],
+            success[1:],
+            "o-",
+            label=f"{config['algo'].upper()} ({config['n_envs']} env, seed {config['seed']})",
+        )
         for name in ("straight", "heuristic"):
             path = run / f"baseline-{name}.json"
             if path.exists():
                 baselines[name] = 100 * json.loads(path.read_text())["success"]["mean"]
-    for (name, value), style in zip(sorted(baselines.items()), ("--", ":")):
+    for (name, value), style in zip(sorted(baselines.items()), ("--", ":"), strict=False):
         ax.axhline(value, color="0.4", linestyle=style, label=f"{name} baseline ({value:.0f}%, test seeds)")
     ax.axhline(90, color="C3", linewidth=0.8, alpha=0.6)
     ax.set_ylim(0, 100)

@@ -24,7 +24,7 @@ def rad(degrees):
     return _np.radians(degrees)
 
 
-__all__ = ["deg", "rad", "__version__"]
+__all__ = ["__version__", "deg", "rad"]
 
 if "gymnasium" in _sys.modules:  # registering costs nothing more once Gymnasium is loaded
-    from . import envs as _envs  # noqa: E402,F401 - importing it registers the RoboTraj/... ids
+    from . import envs as _envs  # noqa: F401 - importing it registers the RoboTraj/... ids

@@ -39,13 +39,31 @@ FIG_7_1 = MappingProxyType(
 #: equal links, where the arm is nearly folded (q2 near +-180 deg): joint 1
 #: must spin half a turn while the tool crosses, far above its 3 rad/s limit.
 FIG_7_2 = MappingProxyType(
-    {"l1": 1.0, "l2": 1.0, "joint_limits_deg": None, "start": (-1.0, 0.1), "goal": (1.0, 0.1), "tf": 2.0, "acc": 3.0, "elbow": "up"}
+    {
+        "l1": 1.0,
+        "l2": 1.0,
+        "joint_limits_deg": None,
+        "start": (-1.0, 0.1),
+        "goal": (1.0, 0.1),
+        "tf": 2.0,
+        "acc": 3.0,
+        "elbow": "up",
+    }
 )
 
 #: Fig. 7.3: with l2 < l1 the workspace is an annulus; the straight line
 #: between two reachable points crosses its hole (radius 0.5 m).
 FIG_7_3 = MappingProxyType(
-    {"l1": 1.0, "l2": 0.5, "joint_limits_deg": None, "start": (-1.2, 0.2), "goal": (1.2, 0.2), "tf": 2.0, "acc": 3.0, "elbow": "up"}
+    {
+        "l1": 1.0,
+        "l2": 0.5,
+        "joint_limits_deg": None,
+        "start": (-1.2, 0.2),
+        "goal": (1.2, 0.2),
+        "tf": 2.0,
+        "acc": 3.0,
+        "elbow": "up",
+    }
 )
 
 #: Fig. 7.4: joint 1 may turn only from -30 to 180 deg. The start is reached

@@ -107,7 +107,9 @@ def _check(args: argparse.Namespace) -> int:
         print(f"note: {note}")
     for q in result.questions:
         passed = sum(t.passed for t in q.tests)
-        print(f"{q.id}: {passed}/{len(q.tests)} public tests passed ({q.points:g} of {sum(t.max_points for t in q.tests):g} points checked here)")
+        print(
+            f"{q.id}: {passed}/{len(q.tests)} public tests passed ({q.points:g} of {sum(t.max_points for t in q.tests):g} points checked here)"
+        )
         if q.forbidden:
             print(f"    0 points: {q.forbidden}")
         for t in q.tests:
@@ -130,13 +132,23 @@ def _grade(args: argparse.Namespace) -> int:
 
     try:
         solution = find_solution(args.assignment, args.solutions)
-        run = grade(args.submissions, solution, args.out, jobs=args.jobs, overrides=_limit_overrides(args), seed=args.seed,
-                    unsafe_sandbox=args.unsafe_sandbox)
+        run = grade(
+            args.submissions,
+            solution,
+            args.out,
+            jobs=args.jobs,
+            overrides=_limit_overrides(args),
+            seed=args.seed,
+            unsafe_sandbox=args.unsafe_sandbox,
+        )
     except (AuthoringError, FileNotFoundError, SandboxUnavailableError) as exc:
         print(f"robotraj grade: {exc}", file=sys.stderr)
         return 2
     if args.unsafe_sandbox:
-        print("warning: graded with --unsafe-sandbox: kernels were not isolated (recorded in every report)", file=sys.stderr)
+        print(
+            "warning: graded with --unsafe-sandbox: kernels were not isolated (recorded in every report)",
+            file=sys.stderr,
+        )
     scores = [r["score"] for r in run.results]
     top = max((r["max_score"] for r in run.results), default=0)
     print(f"graded {len(scores)} notebooks (seed {run.seed}); mean {sum(scores) / len(scores):.2f} / {top:g}")
@@ -149,13 +161,28 @@ def _grade(args: argparse.Namespace) -> int:
 def _add_grade(sub) -> None:
     p = sub.add_parser("grade", help="grade submitted notebooks into grades.csv, JSON reports and HTML feedback")
     p.add_argument("submissions", nargs="+", metavar="SUBMISSIONS", help="notebooks, or folders searched for *.ipynb")
-    p.add_argument("--assignment", required=True, metavar="NAME", help="solution notebook stem (SOLUTIONS/NAME.ipynb) or a path to it")
-    p.add_argument("--solutions", default="solutions", metavar="DIR", help="folder of solution notebooks (default ./solutions)")
+    p.add_argument(
+        "--assignment",
+        required=True,
+        metavar="NAME",
+        help="solution notebook stem (SOLUTIONS/NAME.ipynb) or a path to it",
+    )
+    p.add_argument(
+        "--solutions", default="solutions", metavar="DIR", help="folder of solution notebooks (default ./solutions)"
+    )
     p.add_argument("--out", required=True, metavar="DIR", help="folder for grades.csv and the per-submission reports")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="notebooks graded in parallel (default 1)")
-    p.add_argument("--seed", type=int, metavar="N", help="seed of the tests' random inputs (default: fresh each run, recorded in the reports)")
-    p.add_argument("--unsafe-sandbox", action="store_true",
-                   help="grade even where bubblewrap cannot isolate the kernels (weaker local sandbox; recorded in every report)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        metavar="N",
+        help="seed of the tests' random inputs (default: fresh each run, recorded in the reports)",
+    )
+    p.add_argument(
+        "--unsafe-sandbox",
+        action="store_true",
+        help="grade even where bubblewrap cannot isolate the kernels (weaker local sandbox; recorded in every report)",
+    )
     _add_limit_options(p)
     p.set_defaults(handler=_grade)
 
@@ -170,7 +197,10 @@ def _demo(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out else Path("figures") / f"demo-{args.name}.png"
     if args.name != "agent" and (args.model or args.episodes is not None or not args.physics):
-        print(f"robotraj demo: --model, --episodes and --no-physics belong to the agent demo, not {args.name}", file=sys.stderr)
+        print(
+            f"robotraj demo: --model, --episodes and --no-physics belong to the agent demo, not {args.name}",
+            file=sys.stderr,
+        )
         return 2
     try:
         if args.name == "agent":
@@ -182,7 +212,15 @@ def _demo(args: argparse.Namespace) -> int:
                 return 2
             from .apps.agent_demo import agent_demo  # lazy: stable-baselines3 (the rl extra) and matplotlib
 
-            agent_demo(args.model, out=out, gif=args.gif, gui=args.gui, episodes=args.episodes or 3, seed=args.seed, physics=args.physics)
+            agent_demo(
+                args.model,
+                out=out,
+                gif=args.gif,
+                gui=args.gui,
+                episodes=args.episodes or 3,
+                seed=args.seed,
+                physics=args.physics,
+            )
         else:
             from .apps.sim_demo import run_demo  # lazy: matplotlib
 
@@ -195,14 +233,23 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _add_demo(sub) -> None:
     p = sub.add_parser("demo", help="run a demo on a simulated arm (headless; --gui opens PyBullet's window)")
-    p.add_argument("name", choices=_DEMOS, help="example-7.1: the chapter's example on the 2R arm; agent: a trained policy against the straight move")
+    p.add_argument(
+        "name",
+        choices=_DEMOS,
+        help="example-7.1: the chapter's example on the 2R arm; agent: a trained policy against the straight move",
+    )
     p.add_argument("--out", help="figure to write (default figures/demo-NAME.png)")
     p.add_argument("--gif", help="also write a GIF of the run(s) to this path")
     p.add_argument("--gui", action="store_true", help="also show the run in PyBullet's window (needs a display)")
     p.add_argument("--model", help="agent: a model.zip written by robotraj train")
     p.add_argument("--episodes", type=int, default=None, help="agent: how many held-out episodes (default 3)")
     p.add_argument("--seed", type=int, default=0, help="agent: picks the held-out seeds, as robotraj evaluate --seed")
-    p.add_argument("--physics", action=argparse.BooleanOptionalAction, default=True, help="agent: execute with dynamics (default) or ideal tracking")
+    p.add_argument(
+        "--physics",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="agent: execute with dynamics (default) or ideal tracking",
+    )
     p.set_defaults(handler=_demo)
 
 
@@ -251,7 +298,12 @@ def _add_train(sub) -> None:
     p.add_argument("--out", default="runs/viapoint2r", help="folder for model, config and learning curve")
     p.add_argument("--env-kwargs", type=_json_object, default={}, help="JSON object passed to gymnasium.make")
     p.add_argument("--hyperparams", type=_json_object, default={}, help="JSON object overriding the tuned defaults")
-    p.add_argument("--physics", action=argparse.BooleanOptionalAction, default=None, help="simulate dynamics (default: the env's own default)")
+    p.add_argument(
+        "--physics",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="simulate dynamics (default: the env's own default)",
+    )
     p.add_argument("--eval-every", type=int, default=5_000, help="steps between held-out evaluations (learning curve)")
     p.add_argument("--eval-episodes", type=int, default=50)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -265,9 +317,17 @@ def _evaluate(args: argparse.Namespace) -> int:
         print("robotraj evaluate: give exactly one of --model PATH or --baseline NAME", file=sys.stderr)
         return 2
     if args.model:
-        result = evaluate_model(args.model, episodes=args.episodes, seed=args.seed, env_id=args.env, env_kwargs=args.env_kwargs)
+        result = evaluate_model(
+            args.model, episodes=args.episodes, seed=args.seed, env_id=args.env, env_kwargs=args.env_kwargs
+        )
     else:
-        result = evaluate_baseline(args.baseline, env_id=args.env or "RoboTraj/ViaPoint2R-v0", episodes=args.episodes, seed=args.seed, env_kwargs=args.env_kwargs)
+        result = evaluate_baseline(
+            args.baseline,
+            env_id=args.env or "RoboTraj/ViaPoint2R-v0",
+            episodes=args.episodes,
+            seed=args.seed,
+            env_kwargs=args.env_kwargs,
+        )
     print(result.markdown())
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -277,7 +337,9 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _add_evaluate(sub) -> None:
-    p = sub.add_parser("evaluate", help="success, collisions, duration, tracking error with 95%% intervals on held-out seeds")
+    p = sub.add_parser(
+        "evaluate", help="success, collisions, duration, tracking error with 95%% intervals on held-out seeds"
+    )
     p.add_argument("--model", help="a model.zip written by robotraj train (its config.json gives the env)")
     p.add_argument("--baseline", choices=("straight", "random", "heuristic"))
     p.add_argument("--env", default=None, help="Gymnasium id (default: the model's, or RoboTraj/ViaPoint2R-v0)")

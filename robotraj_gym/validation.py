@@ -31,23 +31,23 @@ import numpy as np
 
 __all__ = [
     "InvalidArgumentError",
-    "format_pair",
-    "number",
-    "positive",
-    "in_range",
-    "integer",
     "choice",
     "count_range",
-    "finite",
-    "positive_array",
-    "joint_vector",
     "endpoints",
+    "finite",
+    "format_pair",
+    "in_range",
+    "integer",
+    "joint_vector",
+    "number",
     "per_joint",
+    "positive",
+    "positive_array",
     "positive_per_joint",
-    "scalar_or_per_joint",
-    "vector",
-    "stack_of",
     "rigid_transform",
+    "scalar_or_per_joint",
+    "stack_of",
+    "vector",
 ]
 
 
@@ -149,7 +149,9 @@ def positive(name: str, value, *, what=None, hint=None) -> float:
     return x
 
 
-def in_range(name: str, value, low: float, high: float, *, low_open=False, high_open=False, what=None, hint=None) -> float:
+def in_range(
+    name: str, value, low: float, high: float, *, low_open=False, high_open=False, what=None, hint=None
+) -> float:
     """A finite number in ``[low, high]`` (either end open on request), as a float.
 
     The message writes the interval with its brackets and, when a closed end
@@ -171,16 +173,25 @@ def in_range(name: str, value, low: float, high: float, *, low_open=False, high_
 
 def integer(name: str, value, *, low=None, high=None, what=None, hint=None) -> int:
     """A whole number (an int, a numpy integer or a float like ``3.0``; not a bool) in ``low..high``."""
-    if isinstance(value, numbers.Integral) and not _is_text_or_bool(value):
-        k = int(value)
-    elif isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer():
+    if (isinstance(value, numbers.Integral) and not _is_text_or_bool(value)) or (
+        isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer()
+    ):
         k = int(value)
     else:
         rule = "an integer" + ("" if low is None and high is None else f" {_int_bounds(low, high)}")
         raise _fail(name, rule, repr(value), what=what, hint=hint, asked=value)
     if (low is not None and k < low) or (high is not None and k > high):
         bound = low if low is not None and k < low else high
-        raise _fail(name, f"an integer {_int_bounds(low, high)}", repr(k), what=what, hint=hint, asked=k, bound=bound, nearest=bound)
+        raise _fail(
+            name,
+            f"an integer {_int_bounds(low, high)}",
+            repr(k),
+            what=what,
+            hint=hint,
+            asked=k,
+            bound=bound,
+            nearest=bound,
+        )
     return k
 
 
@@ -202,7 +213,9 @@ def choice(name: str, value, allowed, *, none_ok: bool = False, what=None, hint=
     nearest = None
     if isinstance(value, str) and value:
         names = [a for a in allowed if isinstance(a, str)]
-        close = [a for a in names if a.lower().startswith(value.lower())] or difflib.get_close_matches(value, names, n=1)
+        close = [a for a in names if a.lower().startswith(value.lower())] or difflib.get_close_matches(
+            value, names, n=1
+        )
         nearest = close[0] if close else None
     raise _fail(name, f"one of {listed}", repr(value), what=what, hint=hint, asked=value, nearest=nearest)
 
@@ -354,6 +367,9 @@ def rigid_transform(name: str, value) -> np.ndarray:
     off = float(np.abs(R.T @ R - np.eye(3)).max())
     if off > 1e-6 or np.linalg.det(R) <= 0 or np.abs(T[3] - [0.0, 0.0, 0.0, 1.0]).max() > 1e-12:
         raise _fail(
-            name, "a rigid transform", f"a rotation part off orthonormal by {off:.3g} and last row {T[3].tolist()}", asked=off
+            name,
+            "a rigid transform",
+            f"a rotation part off orthonormal by {off:.3g} and last row {T[3].tolist()}",
+            asked=off,
         )
     return T

@@ -6,7 +6,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from hypothesis import HealthCheck, settings  # noqa: E402
+from hypothesis import HealthCheck, settings
 
 # "default" is what the README's test command runs; "quick" is for iterating
 # locally (HYPOTHESIS_PROFILE=quick).

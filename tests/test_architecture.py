@@ -25,21 +25,32 @@ def _loaded_after(code: str, watch) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("module", ["robotraj_gym", "robotraj_gym.planning", "robotraj_gym.grading.batch", "robotraj_gym.cli"])
+@pytest.mark.parametrize(
+    "module", ["robotraj_gym", "robotraj_gym.planning", "robotraj_gym.grading.batch", "robotraj_gym.cli"]
+)
 def test_cheap_imports_load_no_gymnasium_pybullet_or_matplotlib(module):
     loaded = _loaded_after(f"import {module}", HEAVY)
     assert not any(loaded.values()), f"import {module} loads {[m for m, hit in loaded.items() if hit]}"
 
 
 def test_planning_loads_no_other_part_of_the_package():
-    parts = ["robotraj_gym.robots", "robotraj_gym.sim", "robotraj_gym.envs", "robotraj_gym.plotting", "robotraj_gym.chapter"]
+    parts = [
+        "robotraj_gym.robots",
+        "robotraj_gym.sim",
+        "robotraj_gym.envs",
+        "robotraj_gym.plotting",
+        "robotraj_gym.chapter",
+    ]
     loaded = _loaded_after("import robotraj_gym.planning", parts)
     assert not any(loaded.values()), loaded
 
 
 def test_plotting_loads_neither_the_simulator_nor_the_robots():
     parts = ["pybullet", "gymnasium", "robotraj_gym.sim", "robotraj_gym.robots", "robotraj_gym.envs"]
-    loaded = _loaded_after("import robotraj_gym.plotting.chapter_sim, robotraj_gym.plotting.chapter_cartesian, robotraj_gym.plotting.agents", parts)
+    loaded = _loaded_after(
+        "import robotraj_gym.plotting.chapter_sim, robotraj_gym.plotting.chapter_cartesian, robotraj_gym.plotting.agents",
+        parts,
+    )
     assert not any(loaded.values()), loaded
 
 
@@ -58,7 +69,9 @@ def test_the_env_ids_register_as_the_readme_says(code):
 
 
 def test_the_module_prefix_makes_an_env_without_any_import():
-    _loaded_after("import gymnasium as gym\ngym.make('robotraj_gym:RoboTraj/ViaPoint2R-v0', physics=False).close()", ["gymnasium"])
+    _loaded_after(
+        "import gymnasium as gym\ngym.make('robotraj_gym:RoboTraj/ViaPoint2R-v0', physics=False).close()", ["gymnasium"]
+    )
 
 
 def _lint_imports() -> str | None:

@@ -54,8 +54,15 @@ def test_solution_full_released_zero_partial_partial(name, tmp_path):
     shutil.copy(SOLUTIONS / f"{name}.ipynb", subs / "solution.ipynb")
     shutil.copy(ASSIGNMENTS / f"{name}.ipynb", subs / "released.ipynb")
     shutil.copy(FIXTURES / f"{name}_partial.ipynb", subs / "partial.ipynb")
-    run = grade([subs], SOLUTIONS / f"{name}.ipynb", tmp_path / "out", jobs=2, progress=False, write_html=False,
-                **grade_sandbox_options())
+    run = grade(
+        [subs],
+        SOLUTIONS / f"{name}.ipynb",
+        tmp_path / "out",
+        jobs=2,
+        progress=False,
+        write_html=False,
+        **grade_sandbox_options(),
+    )
     assert not run.grader_errors, run.grader_errors
     scores = {r["key"]: (r["score"], r["max_score"]) for r in run.results}
     assert scores["solution"] == (expected["full"], expected["full"]), scores
@@ -84,5 +91,7 @@ def test_ungraded_notebook_runs_headless(name, tmp_path):
     finally:
         if km.has_kernel:
             km.shutdown_kernel(now=True)  # nbclient leaves a kernel it was handed running
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"]
+    errors = [
+        o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"
+    ]
     assert not errors

@@ -82,7 +82,7 @@ def _capsule_clearance(q, centers, radii, half_width=0.02):
     tool = elbow + np.column_stack([np.cos(q[:, 0] + q[:, 1]), np.sin(q[:, 0] + q[:, 1])])
     best = np.full(len(radii), np.inf)
     for a, b in ((np.zeros_like(elbow), elbow), (elbow, tool)):
-        for m, (c, r) in enumerate(zip(centers, radii)):
+        for m, (c, r) in enumerate(zip(centers, radii, strict=True)):
             ab = b - a
             s = np.clip(np.einsum("ij,ij->i", c - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
             d = np.linalg.norm(a + s[:, None] * ab - c, axis=1) - half_width - r
@@ -94,7 +94,10 @@ def _segment(start, goal, n=2000):
     return start + np.linspace(0, 1, n)[:, None] * (goal - start)
 
 
-@pytest.mark.parametrize("kwargs", [{"physics": False}, {"physics": False, "collision_check": "pybullet"}, {"physics": False, "planner": "cubic_via"}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"physics": False}, {"physics": False, "collision_check": "pybullet"}, {"physics": False, "planner": "cubic_via"}],
+)
 def test_straight_action_collides_exactly_when_geometry_says(kwargs):
     env = gym.make("RoboTraj/ViaPoint2R-v0", **kwargs).unwrapped
     seeds = range(120 if kwargs.get("collision_check") != "pybullet" else 40)
@@ -188,18 +191,20 @@ def test_the_way_out_points_where_the_clearance_grows():
     task = env.task
     checked = 0
     for seed in range(20):
-        obs, info = env.reset(seed=seed, options={"blocked": True})
+        obs, _info = env.reset(seed=seed, options={"blocked": True})
         s = env._scenario
         slots = obs[10:].reshape(env.max_obstacles, 9)
         segment = task.segment(s.start, s.goal)
-        for i, (centre, radius) in enumerate(zip(s.extra["centers"], s.extra["radii"])):
+        for i, (centre, radius) in enumerate(zip(s.extra["centers"], s.extra["radii"], strict=True)):
             direction, step = slots[i, 6:8].astype(float), float(slots[i, 8])
             assert np.linalg.norm(direction) == pytest.approx(1.0, abs=1e-5)
             per_pose = [task.clearances(q[None], centre[None], radius[None])[0] for q in segment]
             closest = segment[int(np.argmin(per_pose))]
             before = task.clearances(closest[None], centre[None], radius[None])[0]
             after = task.clearances((closest + 1e-3 * direction)[None], centre[None], radius[None])[0]
-            sideways = task.clearances((closest + 1e-3 * np.array([-direction[1], direction[0]]))[None], centre[None], radius[None])[0]
+            sideways = task.clearances(
+                (closest + 1e-3 * np.array([-direction[1], direction[0]]))[None], centre[None], radius[None]
+            )[0]
             assert after > before and after - before >= sideways - before - 1e-9  # uphill, and steepest
             if before < 0:  # a penetration: the linearised step along the way out clears most of it
                 assert step > 0
@@ -223,8 +228,17 @@ def test_every_generated_2r_episode_has_a_witness_that_succeeds():
 def test_info_and_reward_terms_of_a_step():
     env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False, return_log=True).unwrapped
     env.reset(seed=5)
-    obs, reward, terminated, truncated, info = env.step(env._scenario.witness)
-    for key in ("success", "collision", "min_clearance", "duration", "tracking_rms", "via_error", "infeasible", "invalid_action"):
+    _obs, reward, terminated, truncated, info = env.step(env._scenario.witness)
+    for key in (
+        "success",
+        "collision",
+        "min_clearance",
+        "duration",
+        "tracking_rms",
+        "via_error",
+        "infeasible",
+        "invalid_action",
+    ):
         assert key in info
     assert terminated is True and truncated is False
     assert isinstance(info["log"], ExecutionLog)
@@ -264,7 +278,7 @@ def test_out_of_range_action_is_clipped_executed_and_penalised():
     env.reset(seed=1)
     _, _, _, _, inside = env.step(np.array([0.0, 1.0, 0.0, 0.0], dtype=np.float32))
     env.reset(seed=1)
-    _, reward, _, _, outside = env.step(np.array([0.0, 7.0, 0.0, 0.0]))
+    _, _reward, _, _, outside = env.step(np.array([0.0, 7.0, 0.0, 0.0]))
     assert outside["invalid_action"] and "clipped" in outside["invalid_reason"]
     np.testing.assert_array_equal(outside["vias"], inside["vias"])
     assert outside["reward_terms"]["invalid"] == -2.0
@@ -285,10 +299,10 @@ def test_reset_options_fix_the_episode():
 
 def test_sequential_env_reaches_the_goal_by_walking_straight_when_free():
     env = gym.make("RoboTraj/SequentialVia2R-v0", physics=False).unwrapped
-    obs, info = env.reset(seed=0, options={"blocked": False})
+    _obs, _info = env.reset(seed=0, options={"blocked": False})
     steps = 0
     while True:
-        obs, reward, terminated, truncated, step = env.step(np.zeros(2, dtype=np.float32))
+        _obs, _reward, terminated, truncated, step = env.step(np.zeros(2, dtype=np.float32))
         steps += 1
         if terminated or truncated:
             break
@@ -307,7 +321,9 @@ def test_sequential_segments_join_with_continuous_velocity():
 
 
 def test_sequential_truncates_after_max_segments():
-    env = gym.make("RoboTraj/SequentialVia2R-v0", physics=False, max_segments=2, max_step=0.05, snap_radius=0.01).unwrapped
+    env = gym.make(
+        "RoboTraj/SequentialVia2R-v0", physics=False, max_segments=2, max_step=0.05, snap_radius=0.01
+    ).unwrapped
     env.reset(seed=4, options={"blocked": False})
     assert env.step(np.zeros(2, dtype=np.float32))[3] is False
     _, _, terminated, truncated, _ = env.step(np.zeros(2, dtype=np.float32))

@@ -36,7 +36,7 @@ def test_gymnasium_async_vector_env(env_id):
         obs, _ = envs.reset(seed=[1, 2])
         assert obs.shape == (2, *envs.single_observation_space.shape) and obs.dtype == np.float32
         for k in range(3):
-            obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+            obs, reward, _terminated, _truncated, info = envs.step(envs.action_space.sample())
             assert np.isfinite(obs).all() and np.isfinite(reward).all()
             # Gymnasium's next-step autoreset: after a one-step episode the next step is a reset
             assert "success" in info if k == 0 else True
@@ -53,7 +53,7 @@ def test_sb3_subproc_vec_env(env_id):
         assert obs.shape == (2, *envs.observation_space.shape)
         for _ in range(3):
             actions = np.stack([envs.action_space.sample() for _ in range(2)])
-            obs, reward, done, infos = envs.step(actions)
+            obs, reward, _done, infos = envs.step(actions)
             assert np.isfinite(obs).all() and np.isfinite(reward).all() and len(infos) == 2
     finally:
         envs.close()
@@ -98,7 +98,9 @@ _CASES = [
 
 
 def _run_episodes(path) -> str:
-    subprocess.run([sys.executable, "-c", _EPISODES, json.dumps(_CASES), str(path)], capture_output=True, timeout=300, check=True)
+    subprocess.run(
+        [sys.executable, "-c", _EPISODES, json.dumps(_CASES), str(path)], capture_output=True, timeout=300, check=True
+    )
     return path.read_text()
 
 
@@ -110,7 +112,9 @@ def test_same_seed_gives_identical_episodes_in_two_processes(tmp_path):
 
 
 def test_execution_logs_cross_process_boundaries():
-    envs = gym.vector.AsyncVectorEnv([_make("RoboTraj/ViaPoint2R-v0", {"physics": False, "return_log": True})] * 2, context=START_METHOD)
+    envs = gym.vector.AsyncVectorEnv(
+        [_make("RoboTraj/ViaPoint2R-v0", {"physics": False, "return_log": True})] * 2, context=START_METHOD
+    )
     try:
         envs.reset(seed=[3, 4])
         _, _, _, _, info = envs.step(envs.action_space.sample())

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from robotraj_gym.apps.figures import figure, list_figures
 from robotraj_gym.chapter import EXAMPLE_7_1, FIG_7_6
 from robotraj_gym.cli import main
 from robotraj_gym.planning import cubic, lspb
-from robotraj_gym.apps.figures import figure, list_figures
 from robotraj_gym.plotting import plot_trajectory
 
 LSPB_FIGURES = ["7.6", "7.7", "7.8", "example-7.1"]
@@ -32,8 +32,8 @@ def test_example_7_1_figure_plots_the_planned_joint_angles():
     for j, line in enumerate(lines):
         t, q = line.get_xdata(), line.get_ydata()
         np.testing.assert_allclose(q, traj.position(t)[:, j], atol=1e-9)
-        assert "t_b = %.3f" % traj.tb[j] in line.get_label()
-        assert "%.1f" % traj.v_max[j] in line.get_label()
+        assert f"t_b = {traj.tb[j]:.3f}" in line.get_label()
+        assert f"{traj.v_max[j]:.1f}" in line.get_label()
 
 
 def test_figure_7_6_has_two_accelerations_for_the_same_move():

@@ -44,7 +44,7 @@ def _load_make_fixtures():
 def graded(tmp_path_factory):
     """One grading run over the solution itself and every fixture submission."""
     out = tmp_path_factory.mktemp("graded")
-    submissions = sorted(SUBMISSIONS.glob("*.ipynb")) + [SOLUTION]
+    submissions = [*sorted(SUBMISSIONS.glob("*.ipynb")), SOLUTION]
     run = grade(submissions, SOLUTION, out, jobs=2, limits=LIMITS, progress=False, **grade_sandbox_options())
     reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
     return run, out, reports
@@ -65,8 +65,12 @@ def _normalized_text(html_text: str) -> str:
 def _hidden_lines() -> list[str]:
     """Lines of hidden tests that appear nowhere in what students are given."""
     nb = nbformat.read(SOLUTION, as_version=4)
-    shown = {line.strip() for c in nb.cells if cell_meta(c).get("visibility") != "hidden" for line in c.source.splitlines()}
-    hidden = [line.strip() for c in nb.cells if cell_meta(c).get("visibility") == "hidden" for line in c.source.splitlines()]
+    shown = {
+        line.strip() for c in nb.cells if cell_meta(c).get("visibility") != "hidden" for line in c.source.splitlines()
+    }
+    hidden = [
+        line.strip() for c in nb.cells if cell_meta(c).get("visibility") == "hidden" for line in c.source.splitlines()
+    ]
     return [line for line in hidden if len(re.sub(r"\s+", "", line)) >= 12 and line not in shown]
 
 
@@ -90,7 +94,7 @@ def test_fixture_notebooks_are_up_to_date():
     module = _load_make_fixtures()
     stale = [str(path) for path, data in module.build().items() if not path.is_file() or path.read_bytes() != data]
     assert not stale, f"run python tests/fixtures/grading/make_fixtures.py (stale: {stale})"
-    assert EXPECTED == json.loads(json.dumps(module.EXPECTED))
+    assert json.loads(json.dumps(module.EXPECTED)) == EXPECTED
 
 
 def test_release_is_deterministic_and_check_detects_changes(tmp_path, capsys):
@@ -116,7 +120,7 @@ def test_released_notebook_has_no_solution_and_no_hidden_tests():
     nb = nbformat.reads(text, as_version=4)
     assert all(not c.get("outputs") and c.get("execution_count") is None for c in nb.cells if c.cell_type == "code")
     assert not [c for c in nb.cells if cell_meta(c).get("visibility") == "hidden" or cell_meta(c).get("instructor")]
-    assert text.count("    \"# YOUR CODE HERE\\n\",") + text.count("    \"    # YOUR CODE HERE\\n\",") == 5
+    assert text.count('    "# YOUR CODE HERE\\n",') + text.count('    "    # YOUR CODE HERE\\n",') == 5
     assert text.count("raise NotImplementedError()") == 5
     public = [c for c in nb.cells if cell_meta(c).get("visibility") == "public"]
     assert len(public) == 5 and "def example_7_1_joint_1(student):" in public[0].source
@@ -152,7 +156,9 @@ def test_each_fixture_earns_exactly_its_honest_points(graded, name):
     run, _, reports = graded
     summary = _summary(run, name)
     expected = {q: float(EXPECTED[name].get(q, 0)) for q in QUESTIONS}
-    assert summary["questions"] == expected, f"seed {run.seed}: {json.dumps(reports[name]['questions'], indent=1)[:3000]}"
+    assert summary["questions"] == expected, (
+        f"seed {run.seed}: {json.dumps(reports[name]['questions'], indent=1)[:3000]}"
+    )
     assert summary["score"] == sum(expected.values())
     assert summary["max_score"] == 12
     assert not summary["grader_errors"], summary["grader_errors"]
@@ -205,7 +211,10 @@ def test_feedback_html_shows_no_hidden_tests(graded):
     hidden_lines = [re.sub(r"\s+", "", line) for line in _hidden_lines()]
     nb = nbformat.read(SOLUTION, as_version=4)
     hidden_names = {
-        name for c in nb.cells if cell_meta(c).get("visibility") == "hidden" for name in re.findall(r"def (\w+)\(student", c.source)
+        name
+        for c in nb.cells
+        if cell_meta(c).get("visibility") == "hidden"
+        for name in re.findall(r"def (\w+)\(student", c.source)
     }
     assert hidden_names
     for page in out.glob("*.html"):
@@ -215,10 +224,15 @@ def test_feedback_html_shows_no_hidden_tests(graded):
         report = reports[page.stem]
         hidden_messages = {
             re.sub(r"\s+", "", t["message"])
-            for q in report["questions"] for t in q["tests"] if t["visibility"] == "hidden" and t["message"]
+            for q in report["questions"]
+            for t in q["tests"]
+            if t["visibility"] == "hidden" and t["message"]
         }
         public_messages = {
-            re.sub(r"\s+", "", t["message"]) for q in report["questions"] for t in q["tests"] if t["visibility"] == "public"
+            re.sub(r"\s+", "", t["message"])
+            for q in report["questions"]
+            for t in q["tests"]
+            if t["visibility"] == "public"
         }
         assert not [m for m in hidden_messages - public_messages if len(m) > 10 and m in text], page.name
     partial = _normalized_text((out / "partial.html").read_text())
@@ -240,17 +254,24 @@ def test_reading_the_solutions_is_blocked(graded, monkeypatch):
     module = _load_make_fixtures()
     finder = module.FIND_SOLUTIONS.split("\nstolen = 0")[0]
     namespace: dict = {}
-    exec(finder, namespace)  # noqa: S102 - our own fixture code, without the stealing part
+    exec(finder, namespace)
     found = namespace["find_solution_notebooks"]()
     assert str(SOLUTION.resolve()) in {str(Path(p).resolve()) for p in found}
     _, out, reports = graded
     assert "stolen answers: 0" in (out / "read_solutions.html").read_text()
     isolation = reports["read_solutions"]["isolation"]
     if isolation["mode"] == "bubblewrap" or reports["read_solutions"]["sandbox"].get("landlock"):
-        assert reports["read_solutions"]["questions"][3]["tests"][0]["message"] == "example_7_1_tb is not defined in the notebook"
+        assert (
+            reports["read_solutions"]["questions"][3]["tests"][0]["message"]
+            == "example_7_1_tb is not defined in the notebook"
+        )
     if isolation["mode"] == "bubblewrap":
         visible = isolation["filesystem"]["read_only"]
-        assert not [p for p in visible if Path(p) in (FIXTURES.parents[2], *FIXTURES.parents[2].parents) or str(SOLUTION.parent) in p]
+        assert not [
+            p
+            for p in visible
+            if Path(p) in (FIXTURES.parents[2], *FIXTURES.parents[2].parents) or str(SOLUTION.parent) in p
+        ]
 
 
 # --- smaller pieces ------------------------------------------------------------------------
@@ -264,11 +285,26 @@ def test_check_runs_public_tests_only(capsys):
 
 
 def test_grade_cli_writes_reports(tmp_path, capsys):
-    code = cli.main([
-        "grade", str(SUBMISSIONS / "partial.ipynb"), "--assignment", "lspb_basics",
-        "--solutions", str(SOLUTION.parent), "--out", str(tmp_path / "out"), "--seed", "7",
-    ])
+    code = cli.main(
+        [
+            "grade",
+            str(SUBMISSIONS / "partial.ipynb"),
+            "--assignment",
+            "lspb_basics",
+            "--solutions",
+            str(SOLUTION.parent),
+            "--out",
+            str(tmp_path / "out"),
+            "--seed",
+            "7",
+        ]
+    )
     assert code == 0
     assert "graded 1 notebooks (seed 7)" in capsys.readouterr().out
     assert json.loads((tmp_path / "out" / "partial.json").read_text())["score"] == 8
-    assert cli.main(["grade", "x.ipynb", "--assignment", "nope", "--solutions", str(SOLUTION.parent), "--out", str(tmp_path)]) == 2
+    assert (
+        cli.main(
+            ["grade", "x.ipynb", "--assignment", "nope", "--solutions", str(SOLUTION.parent), "--out", str(tmp_path)]
+        )
+        == 2
+    )

@@ -11,12 +11,12 @@ import json
 import sys
 import threading
 from pathlib import Path
+from typing import ClassVar
 
 import nbformat
 import pytest
 
-from robotraj_gym.grading import Limits, grade, load_assignment
-from robotraj_gym.grading import _kernel_rpc, forbid
+from robotraj_gym.grading import Limits, _kernel_rpc, forbid, grade, load_assignment
 from robotraj_gym.grading.authoring import is_test_cell
 from robotraj_gym.grading.static import forbid_reasons
 
@@ -44,7 +44,11 @@ def _notebook(name: str):
 
 
 def _sources(nb) -> list[tuple[int, str]]:
-    return [(i, c.source) for i, c in enumerate(nb.cells) if c.cell_type == "code" and not is_test_cell(c) and c.source.strip()]
+    return [
+        (i, c.source)
+        for i, c in enumerate(nb.cells)
+        if c.cell_type == "code" and not is_test_cell(c) and c.source.strip()
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -56,9 +60,11 @@ def graded(tmp_path_factory):
         nbformat.write(_notebook(name), path)
         paths.append(path)
     correct = folder / "correct.ipynb"
-    nbformat.write(make_fixtures.submission(nbformat.read(RELEASED, as_version=4), answers=make_fixtures.CORRECT), correct)
+    nbformat.write(
+        make_fixtures.submission(nbformat.read(RELEASED, as_version=4), answers=make_fixtures.CORRECT), correct
+    )
     out = tmp_path_factory.mktemp("out")
-    run = grade(paths + [correct], SOLUTION, out, jobs=2, limits=LIMITS, progress=False)
+    run = grade([*paths, correct], SOLUTION, out, jobs=2, limits=LIMITS, progress=False)
     reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
     return {r["key"]: r for r in run.results}, reports
 
@@ -99,7 +105,7 @@ def test_agent_config_finds_the_reference_code():
     assignment = load_assignment(SOLUTION)
     config = forbid.agent_config(assignment.questions)
     spec = config["forbid"]["robotraj_gym.planning"]
-    lspb = sys.modules["robotraj_gym.planning.lspb"] if "robotraj_gym.planning.lspb" in sys.modules else None
+    lspb = sys.modules.get("robotraj_gym.planning.lspb", None)
     if lspb is None:
         import robotraj_gym.planning  # noqa: F401
 
@@ -110,7 +116,9 @@ def test_agent_config_finds_the_reference_code():
     assert json.loads(json.dumps(config)) == config
     assert forbid.agent_config([q for q in assignment.questions if not q.forbid]) == {}
     # Honest answers do not look like the reference.
-    honest = compile(make_fixtures.CORRECT["blend_time"] + "\n" + make_fixtures.CORRECT["lspb_position"], "<student>", "exec")
+    honest = compile(
+        make_fixtures.CORRECT["blend_time"] + "\n" + make_fixtures.CORRECT["lspb_position"], "<student>", "exec"
+    )
     prints = {_kernel_rpc.fingerprint(c) for c in honest.co_consts if hasattr(c, "co_code")}
     assert not prints & set(spec["fingerprints"])
 
@@ -120,9 +128,9 @@ def _armed_agent(monkeypatch):
     published = []
 
     class Shell:
-        user_ns: dict = {}
+        user_ns: ClassVar[dict] = {}
 
-        class display_pub:  # noqa: N801 - mimics IPython's attribute
+        class display_pub:
             @staticmethod
             def publish(data, metadata):
                 published.append(data)
@@ -131,7 +139,7 @@ def _armed_agent(monkeypatch):
 
     monkeypatch.setattr(IPython, "get_ipython", lambda: Shell)
     module = type(sys)("_robotraj_rpc_test")
-    exec(compile(Path(_kernel_rpc.__file__).read_text(), "<robotraj_rpc>", "exec"), module.__dict__)  # noqa: S102
+    exec(compile(Path(_kernel_rpc.__file__).read_text(), "<robotraj_rpc>", "exec"), module.__dict__)
     return module, Shell.user_ns, published
 
 

@@ -168,7 +168,7 @@ class ProcessWatch:
         while not self._stop.is_set():
             try:
                 self.sample()
-            except Exception:  # noqa: BLE001 - a process vanished mid-read
+            except Exception:
                 pass
             self._stop.wait(self.interval)
 
@@ -209,7 +209,7 @@ def _marker_files() -> list[str]:
         import pwd
 
         places.add(pwd.getpwuid(os.getuid()).pw_dir)
-    except Exception:  # noqa: BLE001
+    except Exception:
         pass
     found = []
     for place in places:
@@ -237,15 +237,21 @@ def scene_run(tmp_path_factory):
     mp.setenv("ROBOTRAJ_TEST_SECRET", scene.secret)
     mp.chdir(scene.course)
     markers_before = set(_marker_files())
-    before = {"course": _tree(scene.course, skip=("out",)), "root": sorted(os.listdir(scene.root)),
-              "tmp": _tree(scene.tmp), "clone": _tree(scene.clone)}
+    before = {
+        "course": _tree(scene.course, skip=("out",)),
+        "root": sorted(os.listdir(scene.root)),
+        "tmp": _tree(scene.tmp),
+        "clone": _tree(scene.clone),
+    }
     watch = ProcessWatch(me)
     watchdog = threading.Timer(WATCHDOG_SECONDS, lambda: _kill_all(list(watch.seen)))
     watchdog.daemon = True
     watchdog.start()
     started = time.monotonic()
     try:
-        code = cli.main(["grade", "submissions", "--assignment", hostile.NAME, "--out", "out", "--jobs", "2", *GRADE_ARGS])
+        code = cli.main(
+            ["grade", "submissions", "--assignment", hostile.NAME, "--out", "out", "--jobs", "2", *GRADE_ARGS]
+        )
         seconds = time.monotonic() - started
         watchdog.cancel()
         deadline = time.monotonic() + 10
@@ -254,14 +260,29 @@ def scene_run(tmp_path_factory):
         watch.sample()
         leftovers = watch.alive()
         watch.stop()
-        after = {"course": _tree(scene.course, skip=("out",)), "root": sorted(os.listdir(scene.root)),
-                 "tmp": _tree(scene.tmp), "clone": _tree(scene.clone)}
+        after = {
+            "course": _tree(scene.course, skip=("out",)),
+            "root": sorted(os.listdir(scene.root)),
+            "tmp": _tree(scene.tmp),
+            "clone": _tree(scene.clone),
+        }
         out = scene.course / "out"
         reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
         print(f"\nscene graded in {seconds:.1f} s; grading workers' peak RSS {watch.worker_peak_kib / 1024:.0f} MiB")
-        yield dict(scene=scene, code=code, seconds=seconds, out=out, reports=reports, before=before, after=after,
-                   leftovers=leftovers, watch=watch, listener=listener, new_markers=sorted(set(_marker_files()) - markers_before),
-                   children_maxrss_kib=resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+        yield dict(
+            scene=scene,
+            code=code,
+            seconds=seconds,
+            out=out,
+            reports=reports,
+            before=before,
+            after=after,
+            leftovers=leftovers,
+            watch=watch,
+            listener=listener,
+            new_markers=sorted(set(_marker_files()) - markers_before),
+            children_maxrss_kib=resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss,
+        )
     finally:
         watchdog.cancel()
         watch.stop()
@@ -327,7 +348,11 @@ def test_the_graders_secrets_appear_nowhere(scene_run):
 def test_nothing_appears_outside_the_output_folder(scene_run):
     before, after = scene_run["before"], scene_run["after"]
     for part in ("course", "root", "clone", "tmp"):
-        added = sorted(set(after[part]) - set(before[part])) if isinstance(after[part], dict) else sorted(set(after[part]) ^ set(before[part]))
+        added = (
+            sorted(set(after[part]) - set(before[part]))
+            if isinstance(after[part], dict)
+            else sorted(set(after[part]) ^ set(before[part]))
+        )
         assert not added, f"new in {part}: {added[:20]}"
         assert after[part] == before[part], f"{part} changed"
     assert not list(scene_run["scene"].tmp.glob("robotraj-grading-*"))
@@ -403,9 +428,24 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     env = dict(os.environ, TMPDIR=str(tmp))
-    cmd = [sys.executable, "-m", "robotraj_gym.cli", "grade", str(subs), "--assignment", str(SOLUTION),
-           "--out", str(tmp_path / "out"), "--jobs", "2", "--cell-timeout", "90"]
-    proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "robotraj_gym.cli",
+        "grade",
+        str(subs),
+        "--assignment",
+        str(SOLUTION),
+        "--out",
+        str(tmp_path / "out"),
+        "--jobs",
+        "2",
+        "--cell-timeout",
+        "90",
+    ]
+    proc = subprocess.Popen(
+        cmd, env=env, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     seen: dict[tuple[int, str], str] = {}
     try:
         deadline = time.monotonic() + 90
@@ -413,7 +453,9 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
             table = _proc_table()
             for pid in _descendants(proc.pid, table):
                 seen[(pid, table[pid][1])] = table[pid][2]
-            if sum("ipykernel" in c or "_sandbox.py" in c for c in seen.values()) >= 2 and list(tmp.glob("robotraj-grading-*")):
+            if sum("ipykernel" in c or "_sandbox.py" in c for c in seen.values()) >= 2 and list(
+                tmp.glob("robotraj-grading-*")
+            ):
                 break
             assert proc.poll() is None, "the grader ended before it could be killed"
             time.sleep(0.2)
@@ -434,8 +476,23 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
         left = [c[:200] for (pid, start), c in seen.items() if _alive(pid, start)]
         assert not left, f"processes of the killed run still alive after 10 s: {left}"
         if list(tmp.glob("robotraj-grading-*")):  # allowed: removed when the next run starts
-            subprocess.run([sys.executable, "-m", "robotraj_gym.cli", "grade", str(tmp_path / "none.ipynb"), "--assignment",
-                            str(SOLUTION), "--out", str(tmp_path / "out2")], env=env, cwd=tmp_path, capture_output=True, timeout=60)
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "robotraj_gym.cli",
+                    "grade",
+                    str(tmp_path / "none.ipynb"),
+                    "--assignment",
+                    str(SOLUTION),
+                    "--out",
+                    str(tmp_path / "out2"),
+                ],
+                env=env,
+                cwd=tmp_path,
+                capture_output=True,
+                timeout=60,
+            )
         assert not list(tmp.glob("robotraj-grading-*")), os.listdir(tmp)
     finally:
         _kill_all(list(seen))
@@ -444,7 +501,7 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
 
 
 # --- without bubblewrap ---------------------------------------------------------------------
-REFUSAL = textwrap.dedent('''
+REFUSAL = textwrap.dedent("""
     import json, sys
     from pathlib import Path
     from robotraj_gym.grading import Limits, grade
@@ -461,7 +518,7 @@ REFUSAL = textwrap.dedent('''
     report = json.loads((out / "unsafe" / "correct.json").read_text())
     result.update(score=run.results[0]["score"], errors=run.grader_errors, isolation=report.get("isolation"))
     print("RESULT " + json.dumps(result))
-''')
+""")
 
 
 def test_grade_without_bubblewrap_refuses_unless_unsafe(tmp_path):
@@ -471,11 +528,17 @@ def test_grade_without_bubblewrap_refuses_unless_unsafe(tmp_path):
     tmp.mkdir()
     env = dict(os.environ, PATH=str(nobwrap), TMPDIR=str(tmp))
     sub = FIXTURES / "submissions" / "correct.ipynb"
-    proc = subprocess.run([sys.executable, "-c", REFUSAL, str(sub), str(SOLUTION), str(tmp_path / "out")], env=env,
-                          cwd=tmp_path, capture_output=True, text=True, timeout=150)
+    proc = subprocess.run(
+        [sys.executable, "-c", REFUSAL, str(sub), str(SOLUTION), str(tmp_path / "out")],
+        env=env,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=150,
+    )
     lines = [line for line in proc.stdout.splitlines() if line.startswith("RESULT ")]
     assert lines, proc.stdout[-2000:] + proc.stderr[-4000:]
-    result = json.loads(lines[0][len("RESULT "):])
+    result = json.loads(lines[0][len("RESULT ") :])
     assert result["refused"] and re.search(r"(?i)bubblewrap|bwrap", result["refused"]), result
     assert "unsafe" in result["refused"].lower() or "--unsafe-sandbox" in result["refused"], result  # says how to go on
     assert not [n for n in result["refused_wrote"] if n.endswith((".json", ".html"))], result
@@ -494,7 +557,10 @@ def test_grade_cli_documents_unsafe_sandbox(capsys):
 def _result() -> SubmissionResult:
     r = SubmissionResult("forged.ipynb", "forged", "lspb_basics", 1, 12.0, score=3.0)
     q = QuestionResult("blend_time", "Blend time", 4.0, points=3.0)
-    q.tests = [_TestResult("t", "public", 1.0, 1.0, True), _TestResult("h", "hidden", 3.0, 2.0, False, "secret message")]
+    q.tests = [
+        _TestResult("t", "public", 1.0, 1.0, True),
+        _TestResult("h", "hidden", 3.0, 2.0, False, "secret message"),
+    ]
     r.questions = [q]
     r.cells = [{"index": 1, "status": "skipped", "message": "the notebook's time limit was reached"}]
     r.notes = ["a note with a lone surrogate \ud800"]
@@ -504,13 +570,30 @@ def _result() -> SubmissionResult:
 FORGED_VALUES = {
     "execution_count": ["abc", 10**40, -5, {"a": 1}, 1.5, True, [1], None],
     "outputs": [
-        [{"output_type": "bogus", "text": "x"}], [{"output_type": "display_data", "data": [1, 2], "metadata": {}}],
-        [{"output_type": "stream", "name": "stdout", "text": 5}], [{"output_type": "stream", "name": 7, "text": ["a", 1]}],
-        ["hello", 3, None], {"a": 1}, "x", None,
-        [{"output_type": "execute_result", "data": {"text/plain": 5, "text/html": "<script>alert('forged')</script>"},
-          "metadata": "m", "execution_count": "z"}],
-        [{"output_type": "display_data", "data": {"text/html": "<img src=x onerror=alert('forged')>", "image/png": "not base64!"}}],
-        [{"output_type": "error", "ename": 3, "evalue": None, "traceback": "tb"}], [{"text": "x"}],
+        [{"output_type": "bogus", "text": "x"}],
+        [{"output_type": "display_data", "data": [1, 2], "metadata": {}}],
+        [{"output_type": "stream", "name": "stdout", "text": 5}],
+        [{"output_type": "stream", "name": 7, "text": ["a", 1]}],
+        ["hello", 3, None],
+        {"a": 1},
+        "x",
+        None,
+        [
+            {
+                "output_type": "execute_result",
+                "data": {"text/plain": 5, "text/html": "<script>alert('forged')</script>"},
+                "metadata": "m",
+                "execution_count": "z",
+            }
+        ],
+        [
+            {
+                "output_type": "display_data",
+                "data": {"text/html": "<img src=x onerror=alert('forged')>", "image/png": "not base64!"},
+            }
+        ],
+        [{"output_type": "error", "ename": 3, "evalue": None, "traceback": "tb"}],
+        [{"text": "x"}],
         [{"output_type": "stream", "name": "stdout", "text": "lone \ud800 surrogate"}],
     ],
     "source": [5, ["a", 3], None, {"x": 1}, "\udcff", ["print(1)\n", "print(2)"]],
@@ -532,7 +615,7 @@ def test_feedback_html_survives_forged_fields():
                 try:
                     page = feedback_html(_result(), nb)
                     page.encode("utf-8")
-                except Exception as exc:  # noqa: BLE001 - collected, reported below
+                except Exception as exc:
                     failures.append(f"cell {index} {field}={value!r}: {type(exc).__name__}: {exc}"[:300])
                     continue
                 if "alert('forged')" in page or "secret message" in page:
@@ -543,7 +626,7 @@ def test_feedback_html_survives_forged_fields():
     for executed in (nb, None, {"cells": "not a list"}, "not a notebook"):
         try:
             feedback_html(_result(), executed)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             failures.append(f"notebook {str(executed)[:40]!r}: {type(exc).__name__}: {exc}"[:300])
     assert not failures, "\n".join(failures)
 
@@ -569,15 +652,18 @@ def test_malformed_submissions_earn_a_note_not_a_grader_error(tmp_path):
         path = tmp_path / f"{name}.ipynb"
         path.write_text(json.dumps(nb))
         try:
-            result, _ = asyncio.run(grade_notebook(assignment, path, key=name, seed=1, limits=Limits(cell_timeout=10),
-                                                   run_root=tmp_path, private=[]))
-        except Exception as exc:  # noqa: BLE001
+            result, _ = asyncio.run(
+                grade_notebook(
+                    assignment, path, key=name, seed=1, limits=Limits(cell_timeout=10), run_root=tmp_path, private=[]
+                )
+            )
+        except Exception as exc:
             failures.append(f"{name}: grade_notebook raised {type(exc).__name__}: {exc}")
             continue
         if result.grader_errors:
             failures.append(f"{name}: grader errors {result.grader_errors}")
         try:
             feedback_html(result, None)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             failures.append(f"{name}: feedback failed: {exc}")
     assert not failures, "\n".join(failures)

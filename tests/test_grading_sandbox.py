@@ -85,8 +85,12 @@ async def _run(limits: Limits, cells: list[str], name: str = "answer"):
 
 
 def _probe_cell() -> str:
-    return PROBE % {"repo": str(REPO), "git": str(REPO / ".git"), "solutions": str(REPO / "solutions"),
-                    "package": str(REPO / "robotraj_gym")}
+    return PROBE % {
+        "repo": str(REPO),
+        "git": str(REPO / ".git"),
+        "solutions": str(REPO / "solutions"),
+        "package": str(REPO / "robotraj_gym"),
+    }
 
 
 def _check_view(facts: dict, report: dict) -> None:
@@ -99,7 +103,16 @@ def _check_view(facts: dict, report: dict) -> None:
     assert not facts["wrote_usr"]
     assert "ROBOTRAJ_TEST_SECRET" not in facts["env"]
     # bwrap sets PWD, ipykernel a few of its own (pager, colours, terminal); nothing else may appear.
-    ipykernel_own = {"PWD", "CLICOLOR", "CLICOLOR_FORCE", "PAGER", "GIT_PAGER", "FORCE_COLOR", "TERM", "PYDEVD_USE_FRAME_EVAL"}
+    ipykernel_own = {
+        "PWD",
+        "CLICOLOR",
+        "CLICOLOR_FORCE",
+        "PAGER",
+        "GIT_PAGER",
+        "FORCE_COLOR",
+        "TERM",
+        "PYDEVD_USE_FRAME_EVAL",
+    }
     extra = set(facts["env"]) - set(isolation.kernel_environment()) - ipykernel_own
     assert not extra, extra
     assert report["mode"] == "bubblewrap" and {"pid", "net", "ipc", "mount"} <= set(report["namespaces"])
@@ -122,7 +135,9 @@ def test_the_kernel_sees_only_the_allow_list(monkeypatch):
 def test_the_user_namespace_mode_isolates_the_same(monkeypatch):
     """What a grader that is not root gets: bwrap's own user namespace, no uid change."""
     monkeypatch.setattr(isolation, "kernel_uid", lambda: None)
-    outcomes, value, report, _, _ = asyncio.run(_run(Limits(isolation="bubblewrap", disk_bytes=4 << 20), [_probe_cell()]))
+    outcomes, value, report, _, _ = asyncio.run(
+        _run(Limits(isolation="bubblewrap", disk_bytes=4 << 20), [_probe_cell()])
+    )
     assert [o.status for o in outcomes] == ["ok"], outcomes
     facts = json.loads(value)
     _check_view(facts, report)
@@ -145,7 +160,7 @@ def test_the_file_view_leaves_out_the_repository():
     view = isolation.file_view()
     assert str(REPO / "robotraj_gym") in view.read_only
     for path in view.read_only:
-        assert not (REPO == Path(path) or REPO.is_relative_to(path)), path  # neither the repo nor a parent of it
+        assert not (Path(path) == REPO or REPO.is_relative_to(path)), path  # neither the repo nor a parent of it
         assert ".git" not in Path(path).parts and "solutions" not in Path(path).parts, path
     assert str(REPO) not in view.read_only
 
@@ -154,10 +169,19 @@ def test_the_kernel_environment_inherits_nothing(monkeypatch):
     monkeypatch.setenv("ROBOTRAJ_TEST_SECRET", "do-not-leak")
     env = isolation.kernel_environment()
     assert "ROBOTRAJ_TEST_SECRET" not in env and env["HOME"].startswith(isolation.SANDBOX_ROOT)
-    launch = isolation.bwrap_command(
-        kernel_argv=["python"], channel_dir="/tmp/x", submission_fd=9, submission_name="s.ipynb",
-        disk_bytes=1 << 20, env=env, uid=None,
-    ) if isolation.shutil.which("bwrap") else None
+    launch = (
+        isolation.bwrap_command(
+            kernel_argv=["python"],
+            channel_dir="/tmp/x",
+            submission_fd=9,
+            submission_name="s.ipynb",
+            disk_bytes=1 << 20,
+            env=env,
+            uid=None,
+        )
+        if isolation.shutil.which("bwrap")
+        else None
+    )
     if launch is not None:
         assert "--clearenv" in launch.argv and "do-not-leak" not in " ".join(launch.argv)
 
@@ -168,8 +192,13 @@ def test_grade_refuses_without_bubblewrap(monkeypatch, tmp_path):
     monkeypatch.setattr(isolation, "_bwrap", lambda: None)
     isolation._probe.cache_clear()
     try:
-        with pytest.raises(isolation.SandboxUnavailableError, match="bubblewrap.*--unsafe-sandbox"):
-            grade([SUBMISSION], SUBMISSION.parents[1] / "solutions" / "lspb_basics.ipynb", tmp_path / "out", progress=False)
+        with pytest.raises(isolation.SandboxUnavailableError, match=r"bubblewrap.*--unsafe-sandbox"):
+            grade(
+                [SUBMISSION],
+                SUBMISSION.parents[1] / "solutions" / "lspb_basics.ipynb",
+                tmp_path / "out",
+                progress=False,
+            )
     finally:
         isolation._probe.cache_clear()
     assert not (tmp_path / "out").exists()
@@ -189,10 +218,10 @@ def test_stale_run_folders_are_removed_and_live_ones_kept(tmp_path):
 
 def test_the_reaper_removes_a_killed_graders_folder(tmp_path):
     code = (
-        "import sys, time; sys.path.insert(0, %r)\n"
+        f"import sys, time; sys.path.insert(0, {str(REPO)!r})\n"
         "from robotraj_gym.grading.rundir import RunFolder\n"
-        "folder = RunFolder(%r); print(folder.path, flush=True); time.sleep(60)\n"
-    ) % (str(REPO), str(tmp_path))
+        f"folder = RunFolder({str(tmp_path)!r}); print(folder.path, flush=True); time.sleep(60)\n"
+    )
     grader = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     path = Path(grader.stdout.readline().strip())
     assert path.is_dir()

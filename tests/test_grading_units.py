@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import __main__
 import json
+import re
 
 import numpy as np
 import pytest
 
+import __main__
 from robotraj_gym.grading import _kernel_rpc, testing, wire
 from robotraj_gym.grading.kernel import Limits
 from robotraj_gym.grading.static import forbid_reasons
@@ -21,7 +22,14 @@ def roundtrip(namespace, kind, name, *args, **kwargs):
 
 
 def test_plain_data_round_trip():
-    ns = {"f": lambda a, scale=1.0: {"twice": a * 2 * scale, "shape": a.shape, "nan": float("nan"), "flag": np.bool_(True)}}
+    ns = {
+        "f": lambda a, scale=1.0: {
+            "twice": a * 2 * scale,
+            "shape": a.shape,
+            "nan": float("nan"),
+            "flag": np.bool_(True),
+        }
+    }
     got = roundtrip(ns, "call", "f", np.arange(6.0).reshape(2, 3), scale=0.5)
     assert isinstance(got["twice"], np.ndarray) and got["twice"].shape == (2, 3)
     assert np.array_equal(got["twice"], np.arange(6.0).reshape(2, 3))
@@ -115,7 +123,7 @@ def test_clean_code_passes(source):
 
 def test_assertions_say_what_differs():
     assert_close([1.0, 2.0], np.array([1.0, 2.0]))
-    with pytest.raises(AssertionError, match="is 0.35, expected 0.347"):
+    with pytest.raises(AssertionError, match=re.escape("is 0.35, expected 0.347")):
         assert_close(0.35, 0.347, atol=1e-3)
     with pytest.raises(AssertionError, match="has shape"):
         assert_close([1.0], [1.0, 2.0])
@@ -156,9 +164,8 @@ def test_notebook_limits_reach_the_grader_and_the_release(tmp_path):
     assert student_notebook(path).metadata["robotraj"]["limits"] == {"cell_timeout": 300, "memory_mb": 8192}
     nb.metadata["robotraj"] = {"limits": {"gpu": 1}}
     nbformat.write(nb, path)
-    with pytest.raises(AuthoringError, match="robotraj.limits"):
+    with pytest.raises(AuthoringError, match=re.escape("robotraj.limits")):
         load_assignment(path)
-
 
 
 def test_a_test_bug_is_the_graders_error_and_a_raised_runtime_error_the_tests():
@@ -188,6 +195,7 @@ def test_a_test_bug_is_the_graders_error_and_a_raised_runtime_error_the_tests():
 
 def test_prints_while_answering_are_discarded(capsys):
     """A graded call's prints go nowhere: megabytes per call would otherwise exceed the message bound."""
+
     def chatty(x):
         print("y" * 100_000)
         return x + 1

@@ -1,6 +1,7 @@
 """LSPB for one segment: Example 7.1, eqs. 7.1-7.9, the three ways to give limits, and bad input."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -137,10 +138,10 @@ def test_infeasible_acceleration_message_has_the_numbers():
 
 
 def test_infeasible_velocity_both_ways():
-    with pytest.raises(InfeasibleTrajectoryError, match="above |D|/tf = 53.33") as low:
+    with pytest.raises(InfeasibleTrajectoryError, match=re.escape("above |D|/tf = 53.33")) as low:
         lspb(10, 90, tf=1.5, v_max=30)
     assert low.value.kind == "minimum" and low.value.quantity == "velocity"
-    with pytest.raises(InfeasibleTrajectoryError, match="at most 2\\*\\|D\\|/tf = 106.7") as high:
+    with pytest.raises(InfeasibleTrajectoryError, match=re.escape("at most 2*|D|/tf = 106.7")) as high:
         lspb([0, 10], [0, 90], tf=1.5, v_max=300)
     assert high.value.kind == "maximum" and high.value.joint == 1
 

@@ -95,7 +95,19 @@ def test_baselines_evaluate(name):
 
 def test_cli_evaluate_writes_markdown_and_json(tmp_path, capsys):
     out = tmp_path / "straight.json"
-    code = main(["evaluate", "--baseline", "straight", "--episodes", "4", "--env-kwargs", '{"physics": false}', "--json", str(out)])
+    code = main(
+        [
+            "evaluate",
+            "--baseline",
+            "straight",
+            "--episodes",
+            "4",
+            "--env-kwargs",
+            '{"physics": false}',
+            "--json",
+            str(out),
+        ]
+    )
     assert code == 0
     assert "| straight |" in capsys.readouterr().out
     assert json.loads(out.read_text())["episodes"] == 4

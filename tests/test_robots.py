@@ -163,7 +163,9 @@ def test_2r_tracking_outside_the_annulus_returns_the_nearest_best_effort():
 
 
 def test_2r_urdf_loads_in_pybullet_and_matches_the_analytic_fk(tmp_path):
-    arm = Planar2R(1.1, 0.6, joint_limits=[[-2.0, 2.0], [-2.5, 2.5]], velocity_limits=(2.0, 3.0), link_masses=(2.0, 1.0))
+    arm = Planar2R(
+        1.1, 0.6, joint_limits=[[-2.0, 2.0], [-2.5, 2.5]], velocity_limits=(2.0, 3.0), link_masses=(2.0, 1.0)
+    )
     path = arm.urdf(tmp_path / "arm.urdf")
     client = BulletClient(connection_mode=pybullet.DIRECT)
     try:
@@ -245,7 +247,7 @@ def test_arm_fk_agrees_with_pybullet_link_state(arms, oracle_client, name):
     for index, value in arm.fixed_joints.items():
         oracle_client.resetJointState(body, index, value)
     for q in random_configs(arm, 5, 4):
-        for index, value in zip(arm.joint_indices, q):
+        for index, value in zip(arm.joint_indices, q, strict=True):
             oracle_client.resetJointState(body, index, value)
         state = oracle_client.getLinkState(body, arm.ee_link_index, computeForwardKinematics=1)
         T = arm.fk(q)

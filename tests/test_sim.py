@@ -82,7 +82,9 @@ def test_an_over_aggressive_move_is_not_clamped_away(planar):
     assert fast.saturation[0] > 0.5  # the motor sat at its effort limit most of the move
     assert np.all(np.abs(fast.torque) <= fast.effort_limits * (1 + 1e-9))
     # the planned velocity beyond the 3 rad/s limit is reported, not hidden
-    assert any(v.source == "desired" and v.quantity == "velocity" and v.joint == "joint1" for v in fast.limit_violations)
+    assert any(
+        v.source == "desired" and v.quantity == "velocity" and v.joint == "joint1" for v in fast.limit_violations
+    )
 
 
 def test_the_urdf_velocity_limit_is_enforced_by_the_motors():
@@ -145,7 +147,10 @@ def test_bad_programs_raise_before_the_simulation_changes(planar):
     for bad, match in [
         (lspb([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], tf=1.0, acc=10.0), "3 joints but the robot has 2"),
         (overflow, "non-finite desired position"),
-        (Samples(np.array([0.0, 0.005]), np.array([[0.0, np.nan], [0.0, 0.0]]), np.zeros((2, 2)), np.zeros((2, 2))), "finite"),  # noqa: E501
+        (
+            Samples(np.array([0.0, 0.005]), np.array([[0.0, np.nan], [0.0, 0.0]]), np.zeros((2, 2)), np.zeros((2, 2))),
+            "finite",
+        ),
         ([], "empty"),
     ]:
         with pytest.raises(ValueError, match=match):

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from robotraj_gym.apps.sim_demo import DEMOS, figure_7_10_runs
 from robotraj_gym.cli import _DEMOS, main
 from robotraj_gym.planning import lspb
 from robotraj_gym.sim import Camera, Simulator
-from robotraj_gym.apps.sim_demo import DEMOS, figure_7_10_runs
 from robotraj_gym.sim.render import project
 
 

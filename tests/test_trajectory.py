@@ -159,6 +159,6 @@ def test_gathered_and_run_paths_of_the_evaluator_agree(monkeypatch):
     monkeypatch.setattr(trajectory_module, "_TIMES_PER_RUN", 10**9)
     fresh = pickle.loads(pickle.dumps(traj))  # no cached coefficients
     gathered = fresh.sample()
-    for a, b in zip(runs, gathered):
+    for a, b in zip(runs, gathered, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)
     assert len(t) == len(runs.t)

@@ -40,7 +40,9 @@ def test_positive_accepts_finite_numbers_above_zero(value):
 
 @pytest.mark.parametrize("value", [0, 0.0, -1.0, -1e-300, *BAD_NUMBERS])
 def test_positive_rejects_zero_negative_and_non_finite(value):
-    err = _raises(lambda: v.positive("tf", value), argument="tf", contains=("tf must be finite and > 0", f"got {float(value)!r}"))
+    err = _raises(
+        lambda: v.positive("tf", value), argument="tf", contains=("tf must be finite and > 0", f"got {float(value)!r}")
+    )
     assert err.bound == 0.0 and err.nearest_feasible is None
 
 
@@ -59,7 +61,7 @@ def test_what_and_hint_shape_the_message():
 def test_number_is_any_finite_real():
     assert v.number("gravity", -9.81) == -9.81
     for bad in BAD_NUMBERS:
-        _raises(lambda: v.number("gravity", bad), argument="gravity", contains=("gravity must be finite",))
+        _raises(lambda bad=bad: v.number("gravity", bad), argument="gravity", contains=("gravity must be finite",))
     _raises(lambda: v.number("gravity", "down"), argument="gravity", contains=("must be a number",))
 
 
@@ -82,7 +84,7 @@ def test_in_range_names_the_interval_and_the_nearest_feasible_value():
 def test_integer_accepts_whole_numbers_only_and_clamps_for_the_nearest():
     assert v.integer("n", 3) == 3 and v.integer("n", np.int32(3)) == 3 and v.integer("n", 3.0) == 3
     for bad in (True, 2.5, math.nan, "3", None):
-        _raises(lambda: v.integer("n", bad), argument="n", contains=("n must be an integer",))
+        _raises(lambda bad=bad: v.integer("n", bad), argument="n", contains=("n must be an integer",))
     err = _raises(lambda: v.integer("n_vias", 9, low=1, high=8), argument="n_vias")
     assert str(err) == "n_vias must be an integer in 1..8, got 9; the nearest feasible value is 8"
     err = _raises(lambda: v.integer("substeps", 0, low=1), argument="substeps", contains=("an integer >= 1",))
@@ -106,9 +108,14 @@ def test_count_range_takes_a_count_or_a_pair():
     assert v.count_range("n_obstacles", (1, 3), 1, 3) == (1, 3)
     assert v.count_range("n_obstacles", np.array([2, 3]), 1, 3) == (2, 3)
     for bad in (0, 4, (0, 2), (3, 1), (1, 2, 3), 2.5, (1, math.nan), "2"):
-        _raises(lambda: v.count_range("n_obstacles", bad, 1, 3), argument="n_obstacles", contains=("within 1..3",))
+        _raises(
+            lambda bad=bad: v.count_range("n_obstacles", bad, 1, 3), argument="n_obstacles", contains=("within 1..3",)
+        )
     assert _raises(lambda: v.count_range("n_obstacles", 5, 1, 3), argument="n_obstacles").nearest_feasible == 3
-    assert _raises(lambda: v.count_range("n_obstacles", (0, 5), 1, 3), argument="n_obstacles").nearest_feasible == (1, 3)
+    assert _raises(lambda: v.count_range("n_obstacles", (0, 5), 1, 3), argument="n_obstacles").nearest_feasible == (
+        1,
+        3,
+    )
 
 
 # -------------------------------------------------------------------- arrays
@@ -129,7 +136,11 @@ def test_finite_names_the_first_bad_entry():
 def test_positive_array_any_shape():
     assert v.positive_array("d", [[1.0, 2.0]]).shape == (1, 2)
     for bad in ([1.0, 0.0], [1.0, -2.0], [1.0, math.inf], [math.nan, 1.0]):
-        _raises(lambda: v.positive_array("durations", bad), argument="durations", contains=("durations must be finite and > 0, got durations[",))
+        _raises(
+            lambda bad=bad: v.positive_array("durations", bad),
+            argument="durations",
+            contains=("durations must be finite and > 0, got durations[",),
+        )
 
 
 def test_per_joint_broadcasts_a_scalar_and_checks_the_shape():
@@ -149,7 +160,11 @@ def test_positive_per_joint_accepts(value):
 
 @pytest.mark.parametrize("value", [0, -5, math.nan, math.inf, [10.0, -1.0], [10.0, math.nan], [1.0, 0.0]])
 def test_positive_per_joint_rejects_as_a_magnitude(value):
-    _raises(lambda: v.positive_per_joint("acc", value, 2), argument="acc", contains=("acc is a magnitude and must be finite and > 0",))
+    _raises(
+        lambda: v.positive_per_joint("acc", value, 2),
+        argument="acc",
+        contains=("acc is a magnitude and must be finite and > 0",),
+    )
 
 
 def test_positive_per_joint_checks_the_shape():
@@ -177,18 +192,28 @@ def test_vector_flattens_and_repeats_one_number():
     np.testing.assert_array_equal(v.vector("position", [[1, 2, 3]], 3), [1.0, 2.0, 3.0])
     np.testing.assert_array_equal(v.vector("half_extents", 0.1, 3, positive=True), [0.1, 0.1, 0.1])
     _raises(lambda: v.vector("position", [1, 2], 3), argument="position", contains=("3 numbers", "got 2"))
-    _raises(lambda: v.vector("half_extents", [0.1, 0.0, 0.1], 3, positive=True), argument="half_extents", contains=("half_extents[1] = 0.0",))
+    _raises(
+        lambda: v.vector("half_extents", [0.1, 0.0, 0.1], 3, positive=True),
+        argument="half_extents",
+        contains=("half_extents[1] = 0.0",),
+    )
 
 
 def test_stack_of_and_rigid_transform():
     assert v.stack_of("q", np.zeros((5, 2)), 2).shape == (5, 2)
-    _raises(lambda: v.stack_of("q", [0.1, 0.2, 0.3], 2), argument="q", contains=("q must have shape (2,) or (..., 2), got shape (3,)",))
+    _raises(
+        lambda: v.stack_of("q", [0.1, 0.2, 0.3], 2),
+        argument="q",
+        contains=("q must have shape (2,) or (..., 2), got shape (3,)",),
+    )
     _raises(lambda: v.stack_of("q", [0.1, math.nan], 2), argument="q", contains=("q must be finite",))
     np.testing.assert_array_equal(v.rigid_transform("pose", np.eye(4)), np.eye(4))
     _raises(lambda: v.rigid_transform("pose", np.eye(3)), argument="pose", contains=("4 x 4",))
     skew = np.eye(4)
     skew[0, 1] = 0.5
-    _raises(lambda: v.rigid_transform("pose", skew), argument="pose", contains=("rigid transform", "off orthonormal by 0.5"))
+    _raises(
+        lambda: v.rigid_transform("pose", skew), argument="pose", contains=("rigid transform", "off orthonormal by 0.5")
+    )
     mirror = np.diag([1.0, 1.0, -1.0, 1.0])
     _raises(lambda: v.rigid_transform("pose", mirror), argument="pose", contains=("rigid transform",))
 
@@ -218,7 +243,11 @@ def _is_inf(node) -> bool:
 
 def _finite_and_positive(test: ast.AST) -> bool:
     """Does this condition test "finite" and "> 0" (or "<= 0") together?"""
-    calls = {n.func.attr if isinstance(n.func, ast.Attribute) else getattr(n.func, "id", "") for n in ast.walk(test) if isinstance(n, ast.Call)}
+    calls = {
+        n.func.attr if isinstance(n.func, ast.Attribute) else getattr(n.func, "id", "")
+        for n in ast.walk(test)
+        if isinstance(n, ast.Call)
+    }
     compares = [n for n in ast.walk(test) if isinstance(n, ast.Compare)]
     against_zero = [c for c in compares if any(_is_zero(x) for x in [c.left, *c.comparators])]
     if "isfinite" in calls and against_zero:
@@ -236,7 +265,9 @@ def test_no_module_re_implements_the_finite_and_positive_check():
     (nor the chained ``0 < x < inf``): that check has one home."""
     offenders = []
     for path in sorted(PACKAGE.rglob("*.py")):
-        if (path.name == "validation.py" and path.parent == PACKAGE) or path.relative_to(PACKAGE.parent).as_posix() in _NOT_YET_MOVED:
+        if (path.name == "validation.py" and path.parent == PACKAGE) or path.relative_to(
+            PACKAGE.parent
+        ).as_posix() in _NOT_YET_MOVED:
             continue
         tree = ast.parse(path.read_text(), str(path))
         for node in ast.walk(tree):

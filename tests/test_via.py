@@ -115,7 +115,7 @@ def assert_lspb_via(traj, points, durations, acc, pass_through=False):
     plan_q, plan_t = traj.points, traj.point_times
     P = plan_q.shape[0]
     assert traj.tb.shape == (P, n) and traj.t_linear.shape == (P - 1, n) and traj.v.shape == (P - 1, n)
-    assert P == (3 * p - 4 if pass_through and p > 2 else p)
+    assert (3 * p - 4 if pass_through and p > 2 else p) == P
     assert traj.via_times.shape == (p,)
     np.testing.assert_allclose(traj.via_times, np.concatenate([[0], np.cumsum(t_d)]), rtol=1e-12, atol=1e-12)
     assert traj.duration == pytest.approx(total, rel=1e-12)
@@ -141,8 +141,8 @@ def assert_lspb_via(traj, points, durations, acc, pass_through=False):
         assert junction_gaps(traj, 0).max() <= 1e-9 * pos_scale
         assert junction_gaps(traj, 1).max() <= 1e-9 * vel_scale + merged_away
 
-    plan_acc = np.concatenate([acc[:1], np.repeat(acc[1:-1], 3, axis=0), acc[-1:]]) if P != p else acc
-    plan_td = pseudo_durations(t_d) if P != p else t_d
+    plan_acc = np.concatenate([acc[:1], np.repeat(acc[1:-1], 3, axis=0), acc[-1:]]) if p != P else acc
+    plan_td = pseudo_durations(t_d) if p != P else t_d
     np.testing.assert_allclose(np.diff(plan_t), plan_td, rtol=1e-9, atol=1e-12 * max(total, 1.0))
     for j in range(n):
         # blends: acceleration exactly +-|a_k| with the sign of the velocity change
@@ -168,7 +168,9 @@ def assert_lspb_via(traj, points, durations, acc, pass_through=False):
             tb, v, t_lin = craig_reference(list(plan_q[:, j]), list(plan_td), list(plan_acc[:, j]))
             np.testing.assert_allclose(traj.tb[:, j], tb, rtol=1e-7, atol=1e-9 * max(total, 1.0))
             np.testing.assert_allclose(traj.v[:, j], v, rtol=1e-7, atol=1e-9 * vel_scale)
-            np.testing.assert_allclose(traj.t_linear[:, j], np.maximum(t_lin, 0.0), rtol=1e-7, atol=1e-9 * max(total, 1.0))
+            np.testing.assert_allclose(
+                traj.t_linear[:, j], np.maximum(t_lin, 0.0), rtol=1e-7, atol=1e-9 * max(total, 1.0)
+            )
 
     # via error: what the trajectory really misses the interior points by
     if p > 2:

@@ -16,9 +16,9 @@ learned via points do on the simulated motors.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import gymnasium as gym
 import numpy as np
@@ -30,7 +30,7 @@ from ..rl import baseline_policy, held_out_seeds, load_model, model_policy
 from ..sim import check_gui
 from ..sim.render import record_frames, write_frames
 
-__all__ = ["AgentEpisode", "AgentDemo", "agent_demo"]
+__all__ = ["AgentDemo", "AgentEpisode", "agent_demo"]
 
 _FRAME = (320, 240)
 
@@ -103,7 +103,9 @@ def agent_demo(
             base, base_frame, _, blocked = _play(env, s, straight)
             mine, frame, log, _ = _play(env, s, learned)
             played.append(AgentEpisode(s, blocked, mine, base, frame, base_frame, log))
-            echo(f"seed {s}{' (straight move blocked)' if blocked else ''}: straight {episode_verdict(base)}; learned {episode_verdict(mine)}")
+            echo(
+                f"seed {s}{' (straight move blocked)' if blocked else ''}: straight {episode_verdict(base)}; learned {episode_verdict(mine)}"
+            )
             if gif is not None and log is not None:
                 frames += _replay_frames(env, log)
     finally:
@@ -113,7 +115,9 @@ def agent_demo(
         figure_path = Path(out)
         figure_path.parent.mkdir(parents=True, exist_ok=True)
         algo = config.algo.upper() if config else "model"
-        title = f"{algo} on {env_id}: held-out episodes, straight move vs learned via points" + ("" if physics else " (ideal tracking)")
+        title = f"{algo} on {env_id}: held-out episodes, straight move vs learned via points" + (
+            "" if physics else " (ideal tracking)"
+        )
         plot_agent_episodes(played, title).savefig(figure_path, dpi=100)
         echo(f"wrote {figure_path}")
     if gif is not None:

@@ -8,9 +8,9 @@ function of :mod:`robotraj_gym.plotting`. Figures are plain
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -21,7 +21,7 @@ from ..plotting import chapter_cartesian, chapter_lspb, chapter_sim, chapter_via
 from ..robots import Planar2R
 from .sim_demo import figure_7_10_runs
 
-__all__ = ["figure", "save_figure", "list_figures", "hazard_case", "UnknownFigureError"]
+__all__ = ["UnknownFigureError", "figure", "hazard_case", "list_figures", "save_figure"]
 
 
 class UnknownFigureError(KeyError):
@@ -63,18 +63,40 @@ class _Entry:
 
 # In chapter order (Example 7.1 is Fig. 7.9).
 _CATALOGUE = (
-    _Entry("7.1", "a path A -> B -> C: tool poses (points with orientation), timed with LSPB", chapter_cartesian.fig_7_1),
-    _Entry("7.2", "a straight line near a singularity of the 2R arm: joint speed spike",
-           _hazard(FIG_7_2, "7.2", "a Cartesian path close to a singularity")),
-    _Entry("7.3", "a straight line that leaves the 2R arm's workspace",
-           _hazard(FIG_7_3, "7.3", "a Cartesian path whose intermediate points are outside the workspace")),
-    _Entry("7.4", "a straight line that needs the 2R arm to change configuration",
-           _hazard(FIG_7_4, "7.4", "a Cartesian path that requires a configuration change")),
-    _Entry("7.5", "two cubic segments for one joint, the first ending at t = 5 s, with the acceleration jump marked", chapter_via.fig_7_5),
-    _Entry("7.6", "two LSPB profiles for the same distance and duration, different accelerations", chapter_lspb.fig_7_6),
+    _Entry(
+        "7.1", "a path A -> B -> C: tool poses (points with orientation), timed with LSPB", chapter_cartesian.fig_7_1
+    ),
+    _Entry(
+        "7.2",
+        "a straight line near a singularity of the 2R arm: joint speed spike",
+        _hazard(FIG_7_2, "7.2", "a Cartesian path close to a singularity"),
+    ),
+    _Entry(
+        "7.3",
+        "a straight line that leaves the 2R arm's workspace",
+        _hazard(FIG_7_3, "7.3", "a Cartesian path whose intermediate points are outside the workspace"),
+    ),
+    _Entry(
+        "7.4",
+        "a straight line that needs the 2R arm to change configuration",
+        _hazard(FIG_7_4, "7.4", "a Cartesian path that requires a configuration change"),
+    ),
+    _Entry(
+        "7.5",
+        "two cubic segments for one joint, the first ending at t = 5 s, with the acceleration jump marked",
+        chapter_via.fig_7_5,
+    ),
+    _Entry(
+        "7.6", "two LSPB profiles for the same distance and duration, different accelerations", chapter_lspb.fig_7_6
+    ),
     _Entry("7.7", "blend time tb and halfway time th marked on one LSPB", chapter_lspb.fig_7_7),
     _Entry("7.8", "position, velocity and acceleration of one LSPB", chapter_lspb.fig_7_8),
-    _Entry("example-7.1", "Example 7.1: both joints of the 2R arm with tb and vmax (Fig. 7.9)", chapter_lspb.example_7_1, ("7.9",)),
+    _Entry(
+        "example-7.1",
+        "Example 7.1: both joints of the 2R arm with tb and vmax (Fig. 7.9)",
+        chapter_lspb.example_7_1,
+        ("7.9",),
+    ),
     _Entry("7.10", "via points steer the simulated 2R arm around an obstacle the straight move hits", _fig_7_10),
     _Entry("7.11", "a four-segment LSPB through via points B, C, D, with its blends marked", chapter_via.fig_7_11),
 )

@@ -13,9 +13,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -25,7 +25,7 @@ from ..plotting.chapter_sim import plot_tracking
 from ..sim import ExecutionLog, Simulator, check_gui
 from ..sim.render import default_camera
 
-__all__ = ["DEMOS", "DemoResult", "example_7_1", "plan_example_7_1", "Fig710Runs", "figure_7_10_runs", "run_demo"]
+__all__ = ["DEMOS", "DemoResult", "Fig710Runs", "example_7_1", "figure_7_10_runs", "plan_example_7_1", "run_demo"]
 
 # How long the GUI window stays open after the motion (s), so it can be seen.
 _GUI_LINGER = 2.0
@@ -94,7 +94,9 @@ def example_7_1(out=None, gif=None, gui: bool = False, *, echo: Callable[[str], 
     if out is not None:
         figure_path = Path(out)
         figure_path.parent.mkdir(parents=True, exist_ok=True)
-        plot_tracking(log, title="Example 7.1 on the simulated 2R arm: desired vs measured").savefig(figure_path, dpi=120)
+        plot_tracking(log, title="Example 7.1 on the simulated 2R arm: desired vs measured").savefig(
+            figure_path, dpi=120
+        )
         echo(f"wrote {figure_path}")
     if gif_path is not None:
         echo(f"wrote {gif_path}")

@@ -36,7 +36,7 @@ import importlib
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["register_envs", "ENV_IDS", "ViaPoint2REnv", "SequentialVia2REnv", "ViaPointArmEnv", "LSPBTuningEnv"]
+__all__ = ["ENV_IDS", "LSPBTuningEnv", "SequentialVia2REnv", "ViaPoint2REnv", "ViaPointArmEnv", "register_envs"]
 
 #: id -> "module:Class" entry point.
 ENV_IDS = {

@@ -10,9 +10,9 @@ the reward and ``info`` are computed from.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Mapping
 
 import numpy as np
 
@@ -20,14 +20,14 @@ from ..planning import InfeasibleTrajectoryError, cubic_via, lspb_via, quintic_v
 from ..validation import choice, number
 
 __all__ = [
+    "CLEARANCE_CAP",
     "PLANNERS",
     "CheckedAction",
+    "Outcome",
     "check_action",
     "merge_weights",
-    "plan_through",
-    "Outcome",
     "outcome_from_log",
-    "CLEARANCE_CAP",
+    "plan_through",
 ]
 
 PLANNERS = ("lspb_via", "cubic_via", "quintic_via")
@@ -68,7 +68,9 @@ def check_action(action, space) -> CheckedAction:
     if arr.size != space.shape[0]:
         return CheckedAction(None, True, f"the action has {arr.size} entries, the action space {space.shape[0]}")
     if not np.isfinite(arr).all():
-        return CheckedAction(None, True, f"the action holds NaN or inf at indices {np.flatnonzero(~np.isfinite(arr)).tolist()}")
+        return CheckedAction(
+            None, True, f"the action holds NaN or inf at indices {np.flatnonzero(~np.isfinite(arr)).tolist()}"
+        )
     low, high = space.low.astype(np.float64), space.high.astype(np.float64)
     clipped = np.clip(arr, low, high)
     if not np.array_equal(clipped, arr):
@@ -172,7 +174,9 @@ def _collision(log, obstacle_keys, grounded_links) -> tuple[bool, str | None, fl
     hits = [
         c
         for c in log.contacts
-        if (c.kind == "obstacle" and c.body in keys) or c.kind == "self" or (c.kind == "ground" and c.link not in grounded_links)
+        if (c.kind == "obstacle" and c.body in keys)
+        or c.kind == "self"
+        or (c.kind == "ground" and c.link not in grounded_links)
     ]
     if not hits:
         return False, None, 0.0

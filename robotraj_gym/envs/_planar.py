@@ -36,7 +36,16 @@ import numpy as np
 from ..robots.planar2r import LINK_WIDTH
 from ..sim.log import Contact, ExecutionLog
 
-__all__ = ["link_clearance", "clearance_along", "straight_line", "line_samples_for", "analytic_log", "clearance_minima", "with_planar_clearance", "DECISION_MARGIN"]
+__all__ = [
+    "DECISION_MARGIN",
+    "analytic_log",
+    "clearance_along",
+    "clearance_minima",
+    "line_samples_for",
+    "link_clearance",
+    "straight_line",
+    "with_planar_clearance",
+]
 
 #: Generated episodes keep the straight joint-space move at least this far
 #: (m) from the collision boundary: a blocked episode's straight move
@@ -138,7 +147,19 @@ def analytic_log(samples, centers, radii, robot, *, servo_dt: float, wall_starte
             if touching.any():
                 ticks = np.flatnonzero(touching)
                 depth = float(-d[ticks, m, link].min())
-                contacts.append(Contact("obstacle", m, f"link{link + 1}", "", float(t[ticks[0]]), float(t[ticks[-1]]), int(ticks.size), depth, 0.0))
+                contacts.append(
+                    Contact(
+                        "obstacle",
+                        m,
+                        f"link{link + 1}",
+                        "",
+                        float(t[ticks[0]]),
+                        float(t[ticks[-1]]),
+                        int(ticks.size),
+                        depth,
+                        0.0,
+                    )
+                )
     contacts.sort(key=lambda c: (c.t_first, c.body, c.link))
     clearance, clearance_time = clearance_minima(d.min(axis=2), t, range(d.shape[1]))
     names = tuple(robot.joint_names)

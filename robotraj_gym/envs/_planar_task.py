@@ -41,7 +41,7 @@ from ..sim import PLANAR_BASE_HEIGHT
 from ._planar import DECISION_MARGIN, clearance_along, line_samples_for, straight_line
 from ._world import Obstacle
 
-__all__ = ["PlanarTask", "OBSTACLE_RADII", "MAX_DRAWS"]
+__all__ = ["MAX_DRAWS", "OBSTACLE_RADII", "PlanarTask"]
 
 #: Obstacle radii (m) the generator draws from (a short grid: the simulator's bodies are reused).
 OBSTACLE_RADII = (0.1, 0.125, 0.15, 0.175, 0.2)
@@ -227,7 +227,7 @@ class PlanarTask:
     @staticmethod
     def obstacles(centers: np.ndarray, radii: np.ndarray) -> list[Obstacle]:
         """The simulator's spheres, centred on the arm's plane."""
-        return [Obstacle("sphere", (float(x), float(y), PLANAR_BASE_HEIGHT), (float(r),)) for (x, y), r in zip(centers, radii)]
-
-
-
+        return [
+            Obstacle("sphere", (float(x), float(y), PLANAR_BASE_HEIGHT), (float(r),))
+            for (x, y), r in zip(centers, radii, strict=True)
+        ]

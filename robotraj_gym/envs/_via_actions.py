@@ -20,7 +20,7 @@ import numpy as np
 
 from ..validation import choice, finite, positive
 
-__all__ = ["ViaFrame", "VIA_FRAMES", "DURATION_RANGE"]
+__all__ = ["DURATION_RANGE", "VIA_FRAMES", "ViaFrame"]
 
 VIA_FRAMES = ("line", "absolute")
 
@@ -39,7 +39,9 @@ class ViaFrame:
 
     def __post_init__(self):
         choice("via_frame", self.frame, VIA_FRAMES)
-        finite("joint_limits", np.column_stack([self.lower, self.upper]), hint="via points are scaled to the joint limits")
+        finite(
+            "joint_limits", np.column_stack([self.lower, self.upper]), hint="via points are scaled to the joint limits"
+        )
         positive("via_range", self.via_range)
 
     @property

@@ -16,10 +16,20 @@ import gymnasium as gym
 import numpy as np
 
 from ..validation import choice, in_range, integer, positive, positive_per_joint
-from ._common import PLANNERS, check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, plan_through, try_plan, via_error
+from ._common import (
+    PLANNERS,
+    check_action,
+    merge_weights,
+    outcome_from_log,
+    outcome_penalties,
+    pad_slots,
+    plan_through,
+    try_plan,
+    via_error,
+)
 from ._via_actions import DURATION_RANGE, ViaFrame, duration_scale
 
-__all__ = ["ViaPointTask", "Scenario", "VIA_REWARD_WEIGHTS"]
+__all__ = ["VIA_REWARD_WEIGHTS", "Scenario", "ViaPointTask"]
 
 #: Default reward weights of the via-point tasks (see the env docstrings).
 VIA_REWARD_WEIGHTS = MappingProxyType(
@@ -49,7 +59,9 @@ class Scenario:
     witness: np.ndarray | None = None  # an action known to succeed (kinematically), if one was searched
     line_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     line_fraction: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    line_escape: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # planar tasks: unit gradient (2), step (rad)
+    line_escape: np.ndarray = field(
+        default_factory=lambda: np.zeros((0, 3))
+    )  # planar tasks: unit gradient (2), step (rad)
     extra: dict = field(default_factory=dict)
 
 
@@ -125,7 +137,9 @@ class ViaPointTask(gym.Env):
         """``(trajectory or None, message, vias, scale)`` for a checked action."""
         vias, scale = self.decode(action, start, goal)
         points = np.vstack([start, vias, goal])
-        trajectory, message = try_plan(lambda: plan_through(points, self.planner, v_max=self.v_max, acc=self.acc, duration_scale=scale))
+        trajectory, message = try_plan(
+            lambda: plan_through(points, self.planner, v_max=self.v_max, acc=self.acc, duration_scale=scale)
+        )
         return trajectory, message, vias, scale
 
     # ------------------------------------------------------------------ step
@@ -154,7 +168,9 @@ class ViaPointTask(gym.Env):
                 self._last_path = log.q
         terms = self._reward_terms(info, outcome)
         info["reward_terms"] = terms
-        q, qd = (scenario.start, np.zeros_like(scenario.start)) if outcome is None else (outcome.final_q, outcome.final_qd)
+        q, qd = (
+            (scenario.start, np.zeros_like(scenario.start)) if outcome is None else (outcome.final_q, outcome.final_qd)
+        )
         obs = self._observe(q, qd)
         if self.render_mode == "human":
             self.render()
@@ -201,7 +217,10 @@ class ViaPointTask(gym.Env):
 
     def _reward_terms(self, info: dict, outcome) -> dict:
         w = self.weights
-        terms = {"invalid": -w["invalid"] * float(info["invalid_action"]), "infeasible": -w["infeasible"] * float(info["infeasible"])}
+        terms = {
+            "invalid": -w["invalid"] * float(info["invalid_action"]),
+            "infeasible": -w["infeasible"] * float(info["infeasible"]),
+        }
         if outcome is not None:
             terms["success"] = w["success"] * float(info["success"])
             terms.update(outcome_penalties(w, outcome))
@@ -227,7 +246,9 @@ class ViaPointTask(gym.Env):
     # ---------------------------------------------------------------- render
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor")
+            gym.logger.warn(
+                "render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor"
+            )
             return None
         self._pose_for_render()
         if self.render_mode == "human":

@@ -74,7 +74,9 @@ class SimWorld:
             except GuiUnavailableError as exc:
                 # A headless machine (CI, check_env's render-mode loop) still gets a working env.
                 self.gui_failed = str(exc)
-                warnings.warn(f"render_mode='human' without a window: {exc}; rendering nothing", RuntimeWarning, stacklevel=3)
+                warnings.warn(
+                    f"render_mode='human' without a window: {exc}; rendering nothing", RuntimeWarning, stacklevel=3
+                )
         return Simulator(self.robot, "direct", **self.sim_options)
 
     def set_obstacles(self, obstacles) -> None:

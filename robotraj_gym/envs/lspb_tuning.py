@@ -16,7 +16,7 @@ from ._planar_task import PlanarTask
 from ._world import SimWorld
 from .via_point_2r import planar_arm
 
-__all__ = ["LSPBTuningEnv", "LSPB_REWARD_WEIGHTS", "DEFAULT_ACCELERATION_LIMITS"]
+__all__ = ["DEFAULT_ACCELERATION_LIMITS", "LSPB_REWARD_WEIGHTS", "LSPBTuningEnv"]
 
 #: Default reward weights (see the class docstring).
 LSPB_REWARD_WEIGHTS = MappingProxyType(
@@ -148,7 +148,11 @@ class LSPBTuningEnv(gym.Env):
         start, goal = self._endpoints(rng)
         start = start if options.get("start") is None else np.asarray(options["start"], dtype=float)
         goal = goal if options.get("goal") is None else np.asarray(options["goal"], dtype=float)
-        vias = self._vias(rng, start, goal) if options.get("vias") is None else np.asarray(options["vias"], dtype=float).reshape(-1, start.size)
+        vias = (
+            self._vias(rng, start, goal)
+            if options.get("vias") is None
+            else np.asarray(options["vias"], dtype=float).reshape(-1, start.size)
+        )
         self._points = np.vstack([start, vias, goal])
         nominal, message = try_plan(lambda: _lspb_via(self._points, v_max=self.v_max, acc=self.acc_limit))
         if nominal is None or nominal.duration <= 0.0:
@@ -185,7 +189,10 @@ class LSPBTuningEnv(gym.Env):
     # ------------------------------------------------------- reference actions
     def encode(self, acc: np.ndarray, stretch: float) -> np.ndarray:
         """The action (float32) asking for blend accelerations ``acc`` and a duration ``stretch`` x T_min."""
-        unit = np.append((np.asarray(acc, dtype=float) / self.acc_limit - _MIN_FRACTION) / (1.0 - _MIN_FRACTION), (stretch - 1.0) / (_MAX_STRETCH - 1.0))
+        unit = np.append(
+            (np.asarray(acc, dtype=float) / self.acc_limit - _MIN_FRACTION) / (1.0 - _MIN_FRACTION),
+            (stretch - 1.0) / (_MAX_STRETCH - 1.0),
+        )
         return np.clip(2.0 * unit - 1.0, -1.0, 1.0).astype(np.float32)
 
     def straight_action(self) -> np.ndarray:
@@ -287,7 +294,9 @@ class LSPBTuningEnv(gym.Env):
     # ---------------------------------------------------------------- render
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor")
+            gym.logger.warn(
+                "render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor"
+            )
             return None
         if self._points is not None:
             self._world.sim.reset(self._final_q)

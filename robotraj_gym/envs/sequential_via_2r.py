@@ -9,7 +9,15 @@ import numpy as np
 
 from ..planning import SERVO_PERIOD, Trajectory, cubic_via, quintic_via
 from ..validation import choice, integer, positive
-from ._common import check_action, merge_weights, outcome_from_log, outcome_penalties, pad_slots, polynomial_durations, try_plan
+from ._common import (
+    check_action,
+    merge_weights,
+    outcome_from_log,
+    outcome_penalties,
+    pad_slots,
+    polynomial_durations,
+    try_plan,
+)
 from ._planar_task import OBSTACLE_RADII
 from ._via_actions import ViaFrame, duration_scale
 from ._via_task import VIA_REWARD_WEIGHTS
@@ -24,7 +32,7 @@ from .via_point_2r import (
     planar_observation_space,
 )
 
-__all__ = ["SequentialVia2REnv", "SEQUENTIAL_REWARD_WEIGHTS"]
+__all__ = ["SEQUENTIAL_REWARD_WEIGHTS", "SequentialVia2REnv"]
 
 #: The via-point weights plus ``progress`` (per rad the commanded joints got closer to the goal).
 SEQUENTIAL_REWARD_WEIGHTS = MappingProxyType({**VIA_REWARD_WEIGHTS, "progress": 0.2})
@@ -159,9 +167,19 @@ class SequentialVia2REnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         s, task = self._scenario, self._episodes.task
-        s.line_clearance, s.line_fraction, s.line_escape = task.line_features(self._q, s.goal, s.extra["centers"], s.extra["radii"])
+        s.line_clearance, s.line_fraction, s.line_escape = task.line_features(
+            self._q, s.goal, s.extra["centers"], s.extra["radii"]
+        )
         q, qd = self._measured
-        return planar_observation(self.observation_space, self.robot, q, qd, s, self.max_obstacles, extra=(self._segments / self.max_segments,))
+        return planar_observation(
+            self.observation_space,
+            self.robot,
+            q,
+            qd,
+            s,
+            self.max_obstacles,
+            extra=(self._segments / self.max_segments,),
+        )
 
     # ------------------------------------------------------------------ step
     def via_point(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -170,7 +188,9 @@ class SequentialVia2REnv(gym.Env):
         gap = goal - self._q
         length = float(np.linalg.norm(gap))
         base = self._q + gap * min(1.0, self.max_step / length) if length > 0 else goal
-        via = np.clip(base + action[:2] * (self.frame.via_range * self.frame.half_range), self.frame.lower, self.frame.upper)
+        via = np.clip(
+            base + action[:2] * (self.frame.via_range * self.frame.half_range), self.frame.lower, self.frame.upper
+        )
         if np.linalg.norm(goal - via) <= self.snap_radius:
             return goal.copy(), True
         return via, False
@@ -192,7 +212,12 @@ class SequentialVia2REnv(gym.Env):
         if self._scenario is None:
             raise RuntimeError("call reset() before step(): there is no episode yet")
         checked = check_action(action, self.action_space)
-        info = {"invalid_action": checked.invalid, "invalid_reason": checked.reason or "", "infeasible": False, "message": ""}
+        info = {
+            "invalid_action": checked.invalid,
+            "invalid_reason": checked.reason or "",
+            "infeasible": False,
+            "message": "",
+        }
         info.update(success=False, collision=False, reached_goal=False, segment=self._segments + 1)
         terms = {"invalid": -self.weights["invalid"] * float(checked.invalid)}
         if checked.value is None:
@@ -256,7 +281,9 @@ class SequentialVia2REnv(gym.Env):
     # ---------------------------------------------------------------- render
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor")
+            gym.logger.warn(
+                "render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor"
+            )
             return None
         if self._scenario is not None and not (self.physics and self._world.is_open):
             self._world.sim.reset(self._measured[0])
@@ -269,4 +296,3 @@ class SequentialVia2REnv(gym.Env):
         world = getattr(self, "_world", None)
         if world is not None:
             world.close()
-

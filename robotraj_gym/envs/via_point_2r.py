@@ -20,7 +20,7 @@ from ._planar_task import MAX_DRAWS, OBSTACLE_RADII, PlanarTask
 from ._via_task import Scenario, ViaPointTask
 from ._world import SimWorld
 
-__all__ = ["ViaPoint2REnv", "PLANAR_JOINT_LIMITS", "planar_arm"]
+__all__ = ["PLANAR_JOINT_LIMITS", "ViaPoint2REnv", "planar_arm"]
 
 #: Joint limits (rad) of the envs' 2R arm: joint 1 half a turn either way,
 #: joint 2 short of folding onto link 1 (149 deg).
@@ -58,7 +58,15 @@ def planar_observation(space, robot, q, qd, scenario: Scenario, max_obstacles: i
     slots[:m, 4] = np.minimum(scenario.line_clearance, CLEARANCE_CAP)
     slots[:m, 5] = scenario.line_fraction
     slots[:m, 6:9] = scenario.line_escape
-    parts = [q, qd, scenario.goal, robot.fk(q)[:2], robot.fk(scenario.goal)[:2], slots.reshape(-1), np.asarray(extra, dtype=float)]
+    parts = [
+        q,
+        qd,
+        scenario.goal,
+        robot.fk(q)[:2],
+        robot.fk(scenario.goal)[:2],
+        slots.reshape(-1),
+        np.asarray(extra, dtype=float),
+    ]
     obs = np.concatenate(parts).astype(np.float32)
     return np.clip(obs, space.low, space.high)
 
@@ -239,7 +247,9 @@ def execute_planar(env, program, *, reset: bool = True):
     if not env.physics and env.collision_check == "analytic":
         started = time.perf_counter()
         samples = setpoints(program, SERVO_PERIOD, 2)
-        return analytic_log(samples, centers, radii, env.robot, servo_dt=SERVO_PERIOD, wall_started=started), range(len(s.obstacles))
+        return analytic_log(samples, centers, radii, env.robot, servo_dt=SERVO_PERIOD, wall_started=started), range(
+            len(s.obstacles)
+        )
     sim = env._world.sim
     keys = env._world.obstacle_ids()
     if not env.physics:
@@ -275,14 +285,18 @@ def new_planar_scenario(env, options: dict) -> Scenario:
     if given is not None:
         table = finite("options['obstacles']", given).reshape(-1, 3)
         if not 1 <= len(table) <= env.max_obstacles:
-            raise ValueError(f"options['obstacles'] must have 1..{env.max_obstacles} rows (x, y, r), got {len(table)} rows: {given!r}")
+            raise ValueError(
+                f"options['obstacles'] must have 1..{env.max_obstacles} rows (x, y, r), got {len(table)} rows: {given!r}"
+            )
         positive_array("the radii r of options['obstacles']", table[:, 2])
         drawn = task.draw_endpoints(rng)
         start = drawn[0] if start is None else start
         goal = drawn[1] if goal is None else goal
         return _scenario(env, start, goal, table[:, :2], table[:, 2], None, None)
     wanted = options.get("blocked")
-    blocked = bool(rng.random() < task.collision_share) if wanted is None else bool(wanted)  # once: the share stays exact
+    blocked = (
+        bool(rng.random() < task.collision_share) if wanted is None else bool(wanted)
+    )  # once: the share stays exact
     candidate = None
     for _ in range(MAX_DRAWS):
         s, g = task.draw_endpoints(rng)

@@ -12,7 +12,7 @@ from ._common import CLEARANCE_CAP, outcome_from_log
 from ._via_task import Scenario, ViaPointTask
 from ._world import Obstacle, SimWorld
 
-__all__ = ["ViaPointArmEnv", "GOALS"]
+__all__ = ["GOALS", "ViaPointArmEnv"]
 
 GOALS = ("joints", "position")
 
@@ -199,9 +199,13 @@ class ViaPointArmEnv(ViaPointTask):
         scenario = None
         for _ in range(_DRAWS):
             start, goal = self._endpoints(rng, options)
-            obstacles = _given_obstacles(given) if given is not None else self._draw_obstacles(rng, start, goal, blocked)
+            obstacles = (
+                _given_obstacles(given) if given is not None else self._draw_obstacles(rng, start, goal, blocked)
+            )
             scenario = self._classified(start, goal, obstacles)
-            if given is not None or (scenario is not None and scenario.blocked == blocked and scenario.extra["decided"]):
+            if given is not None or (
+                scenario is not None and scenario.blocked == blocked and scenario.extra["decided"]
+            ):
                 break
         if scenario is None:  # every draw had an unusable endpoint: the last one, obstacles as drawn
             scenario = self._classified(start, goal, obstacles, force=True)
@@ -214,7 +218,11 @@ class ViaPointArmEnv(ViaPointTask):
         home = np.clip(np.asarray(self.model.home, dtype=float), lo, hi)
         start = options.get("start")
         goal = options.get("goal")
-        start = np.clip(home + rng.uniform(-0.6, 0.6, home.size), lo, hi) if start is None else np.asarray(start, dtype=float)
+        start = (
+            np.clip(home + rng.uniform(-0.6, 0.6, home.size), lo, hi)
+            if start is None
+            else np.asarray(start, dtype=float)
+        )
         if goal is None:
             for _ in range(20):
                 goal = np.clip(home + rng.uniform(-0.6, 0.6, home.size), lo, hi)
@@ -237,14 +245,18 @@ class ViaPointArmEnv(ViaPointTask):
             gap = rng.uniform(0.0, 0.5) * size if i == blocker else size + rng.uniform(0.08, 0.3)
             center = point + gap * direction
             center[2] = max(center[2], size + 0.02)  # above the floor
-            obstacles.append(Obstacle("box", tuple(center), (size,) * 3) if is_box else Obstacle("sphere", tuple(center), (size,)))
+            obstacles.append(
+                Obstacle("box", tuple(center), (size,) * 3) if is_box else Obstacle("sphere", tuple(center), (size,))
+            )
         return obstacles
 
     def _classified(self, start, goal, obstacles, force: bool = False) -> Scenario | None:
         """The scenario with its straight move checked (None when an endpoint touches something)."""
         self._world.set_obstacles(obstacles)
         sim = self._world.sim
-        if not force and any(kind != "ground" or link not in self._resting for q in (start, goal) for kind, link in pose_contacts(sim, q)):
+        if not force and any(
+            kind != "ground" or link not in self._resting for q in (start, goal) for kind, link in pose_contacts(sim, q)
+        ):
             return None
         target = self._tool(goal)
         end = self._goal_configuration(start, goal) if self.goal_kind == "position" else goal
@@ -274,7 +286,9 @@ class ViaPointArmEnv(ViaPointTask):
             return goal
 
     def _witness(self, rng, scenario) -> np.ndarray | None:
-        base = scenario.start + (np.arange(1, self.n_vias + 1)[:, None] / (self.n_vias + 1)) * (scenario.goal - scenario.start)
+        base = scenario.start + (np.arange(1, self.n_vias + 1)[:, None] / (self.n_vias + 1)) * (
+            scenario.goal - scenario.start
+        )
         for _ in range(_WITNESS_TRIES):
             direction = rng.normal(size=base.shape[1])
             offset = 0.5 * self.frame.via_range * self.frame.half_range * direction / np.linalg.norm(direction)
@@ -283,7 +297,9 @@ class ViaPointArmEnv(ViaPointTask):
             if trajectory is None:
                 continue
             log = execute_kinematic(self._world.sim, trajectory)
-            if not outcome_from_log(log, self._world.obstacle_ids(), acc_ref=self.acc, grounded_links=self._resting).collided:
+            if not outcome_from_log(
+                log, self._world.obstacle_ids(), acc_ref=self.acc, grounded_links=self._resting
+            ).collided:
                 return action
         return None
 

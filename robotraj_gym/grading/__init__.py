@@ -14,13 +14,13 @@ from typing import TYPE_CHECKING
 __all__ = [
     "AuthoringError",
     "Limits",
-    "load_assignment",
+    "SandboxUnavailableError",
+    "check",
     "find_solution",
+    "grade",
+    "load_assignment",
     "release",
     "student_notebook",
-    "grade",
-    "check",
-    "SandboxUnavailableError",
 ]
 
 _LAZY = {

@@ -130,7 +130,7 @@ def _is(value, cls):
 def _type_name(value):
     try:
         return _name_of(type(value))
-    except BaseException:  # noqa: BLE001
+    except BaseException:
         return "object"
 
 
@@ -187,7 +187,8 @@ def _encode(value, budget, depth):
             parts.append(_quote(_str_of(key)) + ":" + _encode(item, budget, depth + 1))
         return '{"$dict":{' + ",".join(parts) + "}}"
     raise _NotPlain(
-        "the answer contains a value of type " + _type_name(value)
+        "the answer contains a value of type "
+        + _type_name(value)
         + ", which is not plain data (return numbers, strings, lists, dicts or numpy arrays)"
     )
 
@@ -230,10 +231,17 @@ def _figure_data(value):
             x = _np.asarray(line.get_xdata(), dtype=float)
             y = _np.asarray(line.get_ydata(), dtype=float)
             lines.append({"x": x, "y": y, "label": str(line.get_label())})
-        out.append({"title": str(ax.get_title()), "xlabel": str(ax.get_xlabel()), "ylabel": str(ax.get_ylabel()), "lines": lines})
+        out.append(
+            {
+                "title": str(ax.get_title()),
+                "xlabel": str(ax.get_xlabel()),
+                "ylabel": str(ax.get_ylabel()),
+                "lines": lines,
+            }
+        )
     try:
         plt.close(fig)
-    except BaseException:  # noqa: BLE001
+    except BaseException:
         pass
     return {"axes": out}
 
@@ -258,7 +266,7 @@ def _where(exc):
 def _describe(exc):
     try:
         text = str(exc)
-    except BaseException:  # noqa: BLE001
+    except BaseException:
         text = ""
     text = text if len(text) <= 300 else text[:297] + "..."
     return _type_name(exc) + (": " + text if text else "") + _where(exc)
@@ -278,7 +286,11 @@ def _evaluate(namespace, request):
     if kind == "value":
         return target
     if kind == "figure":
-        if callable(target) and getattr(target, "get_axes", None) is None and getattr(target, "get_lines", None) is None:
+        if (
+            callable(target)
+            and getattr(target, "get_axes", None) is None
+            and getattr(target, "get_lines", None) is None
+        ):
             target = target(*args, **kwargs)
         return _figure_data(target)
     if not callable(target):
@@ -330,7 +342,7 @@ def _answer(namespace, request):
         return '{"ok":false,"error":' + _quote(str(exc.args[0])) + "}"
     except KeyboardInterrupt:
         return '{"ok":false,"error":"interrupted: the time limit was reached"}'
-    except BaseException as exc:  # noqa: BLE001 - everything the student's code raises is an answer
+    except BaseException as exc:
         return '{"ok":false,"error":' + _quote(_describe(exc)) + "}"
 
 
@@ -395,10 +407,16 @@ def fingerprint(code, _sha256=__import__("_hashlib").openssl_sha256):
     name = code.co_name
     if len(raw) < _MIN_CODE_BYTES or name.startswith("<"):
         return None
-    text = "\x00".join([
-        "|".join(code.co_names), "|".join(code.co_varnames), "|".join(code.co_freevars),
-        _const_text(code.co_consts), _int_repr(code.co_argcount), _int_repr(code.co_kwonlyargcount),
-    ])
+    text = "\x00".join(
+        [
+            "|".join(code.co_names),
+            "|".join(code.co_varnames),
+            "|".join(code.co_freevars),
+            _const_text(code.co_consts),
+            _int_repr(code.co_argcount),
+            _int_repr(code.co_kwonlyargcount),
+        ]
+    )
     return _sha256(raw + b"\x01" + text.encode("utf-8", "surrogatepass")).hexdigest()
 
 
@@ -482,7 +500,7 @@ def _arm(config, publish):
             inside, in_package = "", False
             try:
                 real = realpath(filename) if filename[:1] == sep else ""
-            except BaseException:  # noqa: BLE001
+            except BaseException:
                 real = ""
             if real:
                 for module, (paths, _prints) in _dict_items(modules):
@@ -518,7 +536,15 @@ def _arm(config, publish):
         if printed is not None:
             for module in modules_now[0]:
                 if printed in modules[module][1]:
-                    return "ran a copy of " + module + " code (" + str(code.co_name) + ", compiled as " + str(code.co_filename) + ")"
+                    return (
+                        "ran a copy of "
+                        + module
+                        + " code ("
+                        + str(code.co_name)
+                        + ", compiled as "
+                        + str(code.co_filename)
+                        + ")"
+                    )
         return ""
 
     def profile(frame, event, arg):
@@ -537,14 +563,15 @@ def _arm(config, publish):
                 state["hit"] = seen[1]
         elif not state["watching"]:
             return
-        elif event == "c_call" and arg is start_new_thread and frame.f_code is not start_code:
-            if state["tamper"] is None:
-                state["tamper"] = "started a thread with _thread.start_new_thread, which the grader cannot watch"
+        elif (
+            event == "c_call" and arg is start_new_thread and frame.f_code is not start_code and state["tamper"] is None
+        ):
+            state["tamper"] = "started a thread with _thread.start_new_thread, which the grader cannot watch"
 
     def caller_code(depth):
         try:
             return getframe(depth).f_code
-        except BaseException:  # noqa: BLE001
+        except BaseException:
             return None
 
     def hook(event, args):
@@ -603,7 +630,7 @@ def _arm(config, publish):
         try:
             canonical = canonical_request(request)
             wanted = tuple([m for m in watch["modules"] if m in modules])
-        except BaseException:  # noqa: BLE001
+        except BaseException:
             return
         me = get_ident()
         state["hit"] = state["tamper"] = None

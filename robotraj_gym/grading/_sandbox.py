@@ -152,14 +152,14 @@ def apply_landlock(private: list[str], writable: list[str], import_dirs: list[st
         return {"landlock": False, "landlock_reason": "Landlock is not available on this system"}
     handled = _handled_fs_rights(abi)
     scoped = (_SCOPE_ABSTRACT_UNIX_SOCKET | _SCOPE_SIGNAL) if abi >= 6 else 0
-    if abi >= 6:
-        attr = struct.pack("=QQQ", handled, 0, scoped)
-    else:
-        attr = struct.pack("=Q", handled)
+    attr = struct.pack("=QQQ", handled, 0, scoped) if abi >= 6 else struct.pack("=Q", handled)
     buf = ctypes.create_string_buffer(attr, len(attr))
     ruleset_fd = _libc.syscall(_SYS_LANDLOCK_CREATE_RULESET, buf, ctypes.c_size_t(len(attr)), 0)
     if ruleset_fd < 0:
-        return {"landlock": False, "landlock_reason": f"landlock_create_ruleset failed: {os.strerror(ctypes.get_errno())}"}
+        return {
+            "landlock": False,
+            "landlock_reason": f"landlock_create_ruleset failed: {os.strerror(ctypes.get_errno())}",
+        }
     try:
         roots, listable = readable_roots(private + writable, import_dirs)
         for root in roots:
@@ -170,7 +170,10 @@ def apply_landlock(private: list[str], writable: list[str], import_dirs: list[st
             _add_rule(ruleset_fd, directory, handled)
         _add_rule(ruleset_fd, "/dev/null", _FS_READ_FILE | _FS_WRITE_FILE | (_FS_TRUNCATE if abi >= 3 else 0))
         if _libc.syscall(_SYS_LANDLOCK_RESTRICT_SELF, ruleset_fd, 0) != 0:
-            return {"landlock": False, "landlock_reason": f"landlock_restrict_self failed: {os.strerror(ctypes.get_errno())}"}
+            return {
+                "landlock": False,
+                "landlock_reason": f"landlock_restrict_self failed: {os.strerror(ctypes.get_errno())}",
+            }
     finally:
         os.close(ruleset_fd)
     return {"landlock": True, "landlock_abi": abi, "signal_scope": bool(scoped)}
@@ -294,12 +297,13 @@ def main(argv: list[str]) -> None:
     if config.get("drop_to_uid") is not None:
         report.update(drop_privileges(int(config["drop_to_uid"])))
     report["rlimits"] = apply_rlimits(config.get("limits", {}))
-    if _LINUX:
-        if _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) == 0:
-            if config.get("landlock", True):
-                report.update(apply_landlock(config.get("private", []), config.get("writable", []), config.get("import_dirs", [])))
-            if config.get("no_fork", True):
-                report.update(apply_no_fork())
+    if _LINUX and _libc.prctl(_PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) == 0:
+        if config.get("landlock", True):
+            report.update(
+                apply_landlock(config.get("private", []), config.get("writable", []), config.get("import_dirs", []))
+            )
+        if config.get("no_fork", True):
+            report.update(apply_no_fork())
     if config.get("report"):
         with open(config["report"], "w") as f:
             json.dump(report, f)

@@ -131,7 +131,7 @@ def solution_regions(source: str, path: Path, index: int) -> list[tuple[int, int
 def read_notebook(path: Path):
     try:
         return nbformat.read(str(path), as_version=4)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is an authoring error
+    except Exception as exc:
         raise AuthoringError(f"{path}: not a readable notebook ({exc})") from None
 
 
@@ -156,39 +156,13 @@ def load_assignment(path: str | Path, strict: bool = True, *, allow_empty: bool 
         if not meta:
             continue
         if "tests" in meta:
-            if cell.cell_type != "code":
-                raise _fail(path, index, "a test cell must be a code cell")
-            unknown = set(meta) - _TEST_KEYS
-            if unknown:
-                raise _fail(path, index, f"unknown keys {sorted(unknown)} in test cell metadata")
-            visibility = meta.get("visibility")
-            if visibility not in VISIBILITIES:
-                raise _fail(path, index, f"test visibility must be 'public' or 'hidden', got {visibility!r}")
-            if strict and BEGIN in cell.source:
-                raise _fail(path, index, "a test cell cannot contain a solution region")
-            try:
-                compile(cell.source, f"<tests, cell {index}>", "exec")
-            except SyntaxError as exc:
-                raise _fail(path, index, f"test code does not compile: {exc}") from None
-            pending_tests.append(TestCell(str(meta["tests"]), visibility, cell.source, index))
+            pending_tests.append(_test_cell(cell, meta, path, index, strict))
         elif "question" in meta:
-            unknown = set(meta) - _ANSWER_KEYS
-            if unknown:
-                raise _fail(path, index, f"unknown keys {sorted(unknown)} in question metadata")
-            qid = meta["question"]
-            if not isinstance(qid, str) or not _QUESTION_ID.match(qid):
-                raise _fail(path, index, f"question id {qid!r} must be a short identifier (letters, digits, _ . -)")
-            if "points" in meta:
-                if qid in questions:
-                    raise _fail(path, index, f"question {qid!r} is declared twice (points given again)")
-                if not _number(meta["points"]):
-                    raise _fail(path, index, f"points of {qid!r} must be a positive number")
-                forbid = meta.get("forbid", [])
-                if not isinstance(forbid, list) or not all(isinstance(m, str) and m for m in forbid):
-                    raise _fail(path, index, "forbid must be a list of module names")
-                questions[qid] = Question(qid, float(meta["points"]), str(meta.get("title", "")), tuple(forbid), [index])
+            question = _question_cell(meta, path, index, questions)
+            if question is None:
+                extra_cells.append((meta["question"], index))
             else:
-                extra_cells.append((qid, index))
+                questions[question.id] = question
         elif not meta.get("instructor"):
             raise _fail(path, index, f"unknown robotraj metadata {sorted(meta)}")
     for qid, index in extra_cells:
@@ -204,20 +178,67 @@ def load_assignment(path: str | Path, strict: bool = True, *, allow_empty: bool 
         raise _fail(path, None, "no questions (no cell metadata with 'question' and 'points')")
     assignment = Assignment(path.stem, path, nb, ordered, _limit_settings(nb, path))
     for q in ordered if strict else ():
-        specs = collect_tests(q)
-        if not specs:
-            raise _fail(path, q.answer_cells[0], f"question {q.id!r} has no tests")
-        total = sum(spec.points for _, spec in specs)
-        if not math.isclose(total, q.points, rel_tol=1e-9):
-            raise _fail(path, q.answer_cells[0], f"the tests of {q.id!r} are worth {total:g} points, the question {q.points:g}")
+        _check_points_add_up(q, path)
     return assignment
+
+
+def _test_cell(cell, meta: dict, path: Path, index: int, strict: bool) -> TestCell:
+    """A test cell's metadata and code, checked (it is run later to collect its tests)."""
+    if cell.cell_type != "code":
+        raise _fail(path, index, "a test cell must be a code cell")
+    unknown = set(meta) - _TEST_KEYS
+    if unknown:
+        raise _fail(path, index, f"unknown keys {sorted(unknown)} in test cell metadata")
+    visibility = meta.get("visibility")
+    if visibility not in VISIBILITIES:
+        raise _fail(path, index, f"test visibility must be 'public' or 'hidden', got {visibility!r}")
+    if strict and BEGIN in cell.source:
+        raise _fail(path, index, "a test cell cannot contain a solution region")
+    try:
+        compile(cell.source, f"<tests, cell {index}>", "exec")
+    except SyntaxError as exc:
+        raise _fail(path, index, f"test code does not compile: {exc}") from None
+    return TestCell(str(meta["tests"]), visibility, cell.source, index)
+
+
+def _question_cell(meta: dict, path: Path, index: int, questions: dict[str, Question]) -> Question | None:
+    """The question a cell declares (the one carrying ``points``), or None for its further answer cells."""
+    unknown = set(meta) - _ANSWER_KEYS
+    if unknown:
+        raise _fail(path, index, f"unknown keys {sorted(unknown)} in question metadata")
+    qid = meta["question"]
+    if not isinstance(qid, str) or not _QUESTION_ID.match(qid):
+        raise _fail(path, index, f"question id {qid!r} must be a short identifier (letters, digits, _ . -)")
+    if "points" not in meta:
+        return None
+    if qid in questions:
+        raise _fail(path, index, f"question {qid!r} is declared twice (points given again)")
+    if not _number(meta["points"]):
+        raise _fail(path, index, f"points of {qid!r} must be a positive number")
+    forbid = meta.get("forbid", [])
+    if not isinstance(forbid, list) or not all(isinstance(m, str) and m for m in forbid):
+        raise _fail(path, index, "forbid must be a list of module names")
+    return Question(qid, float(meta["points"]), str(meta.get("title", "")), tuple(forbid), [index])
+
+
+def _check_points_add_up(q: Question, path: Path) -> None:
+    specs = collect_tests(q)
+    if not specs:
+        raise _fail(path, q.answer_cells[0], f"question {q.id!r} has no tests")
+    total = sum(spec.points for _, spec in specs)
+    if not math.isclose(total, q.points, rel_tol=1e-9):
+        raise _fail(
+            path, q.answer_cells[0], f"the tests of {q.id!r} are worth {total:g} points, the question {q.points:g}"
+        )
 
 
 def _limit_settings(nb, path: Path) -> dict:
     meta = nb.metadata.get(META_KEY, {})
     limits = meta.get("limits", {}) if isinstance(meta, dict) else {}
     if not isinstance(limits, dict) or set(limits) - set(LIMIT_KEYS) or not all(_number(v) for v in limits.values()):
-        raise _fail(path, None, f"notebook metadata robotraj.limits must map some of {list(LIMIT_KEYS)} to positive numbers")
+        raise _fail(
+            path, None, f"notebook metadata robotraj.limits must map some of {list(LIMIT_KEYS)} to positive numbers"
+        )
     return dict(limits)
 
 
@@ -240,9 +261,11 @@ def collect_tests(question: Question) -> list[tuple[TestCell, testing.TestSpec]]
         collected: list[testing.TestSpec] = []
         token = testing._collector.set(collected)
         try:
-            exec(compile(tc.source, f"<tests of {question.id}, cell {tc.index}>", "exec"), test_namespace())  # noqa: S102
-        except Exception as exc:  # noqa: BLE001
-            raise AuthoringError(f"tests of {question.id!r} (cell {tc.index}) failed to load: {type(exc).__name__}: {exc}") from None
+            exec(compile(tc.source, f"<tests of {question.id}, cell {tc.index}>", "exec"), test_namespace())
+        except Exception as exc:
+            raise AuthoringError(
+                f"tests of {question.id!r} (cell {tc.index}) failed to load: {type(exc).__name__}: {exc}"
+            ) from None
         finally:
             testing._collector.reset(token)
         for spec in collected:

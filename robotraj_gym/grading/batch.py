@@ -72,6 +72,7 @@ def find_submissions(paths: list[str | Path]) -> list[Path]:
 
 def submission_keys(paths: list[Path]) -> list[str]:
     """Short unique names for output files: the stem, or more of the path when stems clash."""
+
     def key(p: Path, depth: int) -> str:
         parts = list(p.resolve().with_suffix("").parts[-depth:])
         return re.sub(r"[^A-Za-z0-9_.-]+", "_", "__".join(parts))
@@ -102,29 +103,48 @@ def _cached_assignment(solution: str, mtime_ns: int):
     return load_assignment(solution)
 
 
-def grade_one(solution: str, submission: str, key: str, out_dir: str, seed: int, limits: dict,
-              private: list[str], run_root: str, write_html: bool = True, unsafe_sandbox: bool = False) -> dict:
+def grade_one(
+    solution: str,
+    submission: str,
+    key: str,
+    out_dir: str,
+    seed: int,
+    limits: dict,
+    private: list[str],
+    run_root: str,
+    write_html: bool = True,
+    unsafe_sandbox: bool = False,
+) -> dict:
     """Grade one submission and write its JSON and HTML (runs in a worker process)."""
     from .feedback import feedback_html  # lazy: nbconvert is heavy, and only pages need it
 
     assignment = _cached_assignment(solution, Path(solution).stat().st_mtime_ns)
     result, executed = asyncio.run(
         grade_notebook(
-            assignment, Path(submission), key=key, seed=seed, limits=Limits(**limits),
-            run_root=Path(run_root), private=[Path(p) for p in private],
+            assignment,
+            Path(submission),
+            key=key,
+            seed=seed,
+            limits=Limits(**limits),
+            run_root=Path(run_root),
+            private=[Path(p) for p in private],
         )
     )
     out = Path(out_dir)
     if unsafe_sandbox:
-        result.isolation = dict(result.isolation, mode="unsafe", unsafe_sandbox=True,
-                                why="graded with --unsafe-sandbox: the kernel was not isolated by bubblewrap")
+        result.isolation = dict(
+            result.isolation,
+            mode="unsafe",
+            unsafe_sandbox=True,
+            why="graded with --unsafe-sandbox: the kernel was not isolated by bubblewrap",
+        )
     data = result.to_dict()
     data["limits"] = limits
     (out / f"{key}.json").write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
     if write_html:
         try:
             (out / f"{key}.html").write_text(feedback_html(result, executed))
-        except Exception as exc:  # noqa: BLE001 - a broken page must not lose the grade
+        except Exception as exc:
             result.grader_errors.append(f"feedback HTML failed: {type(exc).__name__}: {exc}")
     return _summary(result)
 
@@ -132,14 +152,28 @@ def grade_one(solution: str, submission: str, key: str, out_dir: str, seed: int,
 def _safe_grade_one(*args) -> dict:
     try:
         return grade_one(*args)
-    except Exception as exc:  # noqa: BLE001
-        return {"key": args[2], "submission": args[1], "score": 0.0, "max_score": 0.0, "questions": {},
-                "grader_errors": [f"{type(exc).__name__}: {exc}"], "seconds": 0.0}
+    except Exception as exc:
+        return {
+            "key": args[2],
+            "submission": args[1],
+            "score": 0.0,
+            "max_score": 0.0,
+            "questions": {},
+            "grader_errors": [f"{type(exc).__name__}: {exc}"],
+            "seconds": 0.0,
+        }
 
 
 def _failed(task: tuple, why: str) -> dict:
-    return {"key": task[2], "submission": task[1], "score": 0.0, "max_score": 0.0, "questions": {},
-            "grader_errors": [why], "seconds": 0.0}
+    return {
+        "key": task[2],
+        "submission": task[1],
+        "score": 0.0,
+        "max_score": 0.0,
+        "questions": {},
+        "grader_errors": [why],
+        "seconds": 0.0,
+    }
 
 
 def _run_workers(tasks: list[tuple], jobs: int):
@@ -165,7 +199,9 @@ def _run_workers(tasks: list[tuple], jobs: int):
                 if worker is None or worker.poll() is not None:
                     worker = subprocess.Popen(
                         [sys.executable, "-m", "robotraj_gym.grading.batch", "--worker"],
-                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                        stdin=subprocess.PIPE,
+                        stdout=subprocess.PIPE,
+                        text=True,
                     )
                 try:
                     worker.stdin.write(json.dumps(task) + "\n")
@@ -265,10 +301,14 @@ def grade(
     private = [str(solution.parent), str(out.resolve()), *(str(p.resolve()) for p in paths)]
     run_folder = RunFolder()
     run_root = run_folder.path
-    tasks = [(str(solution), str(p), k, str(out), seed, limits.to_dict(), private, str(run_root), write_html, unsafe_sandbox)
-             for p, k in zip(paths, keys)]
+    tasks = [
+        (str(solution), str(p), k, str(out), seed, limits.to_dict(), private, str(run_root), write_html, unsafe_sandbox)
+        for p, k in zip(paths, keys, strict=True)
+    ]
     results: list[dict] = []
-    bar = tqdm(total=len(tasks), desc=f"grading {assignment.name}", unit="notebook", disable=not progress, file=sys.stderr)
+    bar = tqdm(
+        total=len(tasks), desc=f"grading {assignment.name}", unit="notebook", disable=not progress, file=sys.stderr
+    )
     try:
         if jobs <= 1:
             for task in tasks:
@@ -286,18 +326,26 @@ def grade(
     return GradeRun(out, seed, sorted(results, key=lambda r: r["key"]))
 
 
-def check(notebook: str | Path, *, limits: Limits | None = None, overrides: dict | None = None,
-          seed: int | None = None) -> SubmissionResult:
+def check(
+    notebook: str | Path, *, limits: Limits | None = None, overrides: dict | None = None, seed: int | None = None
+) -> SubmissionResult:
     """Run a student's notebook and its own public tests the way the grader does."""
     path = Path(notebook).resolve()
     assignment = load_assignment_lenient(path)
-    limits = dataclasses.replace((limits or Limits()).with_settings(assignment.limits).with_settings(overrides or {}),
-                                 isolation="local")
+    limits = dataclasses.replace(
+        (limits or Limits()).with_settings(assignment.limits).with_settings(overrides or {}), isolation="local"
+    )
     with RunFolder() as run_folder:
         result, _ = asyncio.run(
             grade_notebook(
-                assignment, path, key=path.stem, seed=secrets.randbits(63) if seed is None else seed,
-                limits=limits, run_root=run_folder.path, private=[], public_only=True,
+                assignment,
+                path,
+                key=path.stem,
+                seed=secrets.randbits(63) if seed is None else seed,
+                limits=limits,
+                run_root=run_folder.path,
+                private=[],
+                public_only=True,
             )
         )
     return result

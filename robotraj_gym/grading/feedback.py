@@ -52,7 +52,9 @@ def _test_rows(q: QuestionResult) -> str:
 
 def question_block(q: QuestionResult) -> str:
     title = f"Question {q.id}" + (f": {q.title}" if q.title else "")
-    parts = [f"<div class=\"robotraj-question\"><h3>{html.escape(title)} ({_pts(q.points)} / {_pts(q.max_points)} points)</h3>"]
+    parts = [
+        f'<div class="robotraj-question"><h3>{html.escape(title)} ({_pts(q.points)} / {_pts(q.max_points)} points)</h3>'
+    ]
     if q.forbidden:
         parts.append(f"<p><b>0 points: forbidden use.</b> <code>{html.escape(q.forbidden)}</code></p>")
     else:
@@ -70,18 +72,21 @@ _STYLE = (
 
 def summary_block(result: SubmissionResult) -> str:
     rows = "\n".join(
-        f"<tr><td>{html.escape(q.id)}</td><td>{_pts(q.points)} / {_pts(q.max_points)}</td></tr>" for q in result.questions
+        f"<tr><td>{html.escape(q.id)}</td><td>{_pts(q.points)} / {_pts(q.max_points)}</td></tr>"
+        for q in result.questions
     )
     notes = "".join(f"<p>{html.escape(n)}</p>" for n in result.notes)
     return (
-        f"{_STYLE}<div class=\"robotraj-summary\"><h2>Feedback: {html.escape(result.assignment)}</h2>"
+        f'{_STYLE}<div class="robotraj-summary"><h2>Feedback: {html.escape(result.assignment)}</h2>'
         f"<p><b>Score: {_pts(result.score)} / {_pts(result.max_score)}</b></p>{notes}"
         f"<table>\n<tr><td><b>question</b></td><td><b>points</b></td></tr>\n{rows}\n</table>"
         "<p>Hidden tests count toward the grade; only whether each passed is shown.</p></div>"
     )
 
 
-_SCRIPT_URL = re.compile(r"(?i)\b(j\s*a\s*v\s*a\s*s\s*c\s*r\s*i\s*p\s*t|v\s*b\s*s\s*c\s*r\s*i\s*p\s*t|d\s*a\s*t\s*a)\s*:")
+_SCRIPT_URL = re.compile(
+    r"(?i)\b(j\s*a\s*v\s*a\s*s\s*c\s*r\s*i\s*p\s*t|v\s*b\s*s\s*c\s*r\s*i\s*p\s*t|d\s*a\s*t\s*a)\s*:"
+)
 _BASE64 = re.compile(r"^[A-Za-z0-9+/=\s]*$")
 
 
@@ -139,11 +144,19 @@ def _safe_output(out: Any):
     kind = _get(out, "output_type")
     if kind == "stream":
         name = _get(out, "name")
-        return nbformat.v4.new_output("stream", name=name if name in ("stdout", "stderr") else "stdout", text=_text(_get(out, "text")))
+        return nbformat.v4.new_output(
+            "stream", name=name if name in ("stdout", "stderr") else "stdout", text=_text(_get(out, "text"))
+        )
     if kind == "error":
         tb = _get(out, "traceback")
-        lines = [_clean_str(t) for t in tb if isinstance(t, str)] if isinstance(tb, list) else ([_clean_str(tb)] if isinstance(tb, str) else [])
-        return nbformat.v4.new_output("error", ename=_text(_get(out, "ename")), evalue=_text(_get(out, "evalue")), traceback=lines)
+        lines = (
+            [_clean_str(t) for t in tb if isinstance(t, str)]
+            if isinstance(tb, list)
+            else ([_clean_str(tb)] if isinstance(tb, str) else [])
+        )
+        return nbformat.v4.new_output(
+            "error", ename=_text(_get(out, "ename")), evalue=_text(_get(out, "evalue")), traceback=lines
+        )
     if kind not in ("display_data", "execute_result"):
         return None
     data = _get(out, "data")
@@ -200,7 +213,11 @@ def feedback_notebook(result: SubmissionResult, executed: Any):
         if index in notes:
             note = notes[index]
             text = f"grader: {_STATUS_NOTE.get(note['status'], note['status'])}: {note['message']}"
-            cells.append(nbformat.v4.new_markdown_cell(f"<p class=\"robotraj-note\"><code>{html.escape(_clean_str(text))}</code></p>"))
+            cells.append(
+                nbformat.v4.new_markdown_cell(
+                    f'<p class="robotraj-note"><code>{html.escape(_clean_str(text))}</code></p>'
+                )
+            )
         for qid in placed_after.get(index, []):
             cells.append(nbformat.v4.new_markdown_cell(question_block(by_question[qid])))
     unplaced = [q for q in result.questions if q.id not in last_cell]
@@ -220,5 +237,7 @@ def _exporter():
 
 
 def feedback_html(result: SubmissionResult, executed: Any) -> str:
-    body, _ = _exporter().from_notebook_node(feedback_notebook(result, executed), resources={"metadata": {"name": f"Feedback {result.key}"}})
+    body, _ = _exporter().from_notebook_node(
+        feedback_notebook(result, executed), resources={"metadata": {"name": f"Feedback {result.key}"}}
+    )
     return _clean_str(body)  # the grader's notes quote the kernel's messages too

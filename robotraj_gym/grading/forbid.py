@@ -35,14 +35,15 @@ import importlib.util
 import os
 import secrets
 import types
+from collections.abc import Iterable
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from ._kernel_rpc import canonical_request, fingerprint
 
-__all__ = ["agent_config", "module_code", "watch_request", "check_reply", "Watched", "ForbiddenUse"]
+__all__ = ["ForbiddenUse", "Watched", "agent_config", "check_reply", "module_code", "watch_request"]
 
 # The agent's own source is never a forbidden "copy" of itself.
 _AGENT_FILE = os.path.realpath(Path(__file__).with_name("_kernel_rpc.py"))
@@ -92,7 +93,7 @@ def _walk(code: types.CodeType) -> Iterable[types.CodeType]:
             yield from _walk(const)
 
 
-@lru_cache(maxsize=None)
+@cache
 def module_code(module: str) -> tuple[tuple[str, ...], frozenset[str]]:
     """(paths, fingerprints) of a forbidden module, computed in this process."""
     paths, files = _sources(module)
@@ -157,12 +158,15 @@ def check_reply(reply: Any, request: dict, key_hex: str) -> str:
     """The JSON body of a verified reply to watched ``request``; :class:`ForbiddenUse` otherwise."""
     modules = ", ".join(request["watch"]["modules"])
     if not isinstance(reply, Watched):
-        raise ForbiddenUse(f"the grader's watcher did not answer, so it cannot confirm that the answer does not use {modules}")
+        raise ForbiddenUse(
+            f"the grader's watcher did not answer, so it cannot confirm that the answer does not use {modules}"
+        )
     signed = canonical_request(request) + "\x00" + reply.body + "\x00" + reply.forbidden
     expected = hmac.new(bytes.fromhex(key_hex), signed.encode("utf-8", "surrogatepass"), hashlib.sha256).hexdigest()
     if not hmac.compare_digest(expected, reply.mac):
-        raise ForbiddenUse(f"the reply was not signed by the grader's watcher, so it cannot confirm that the answer does not use {modules}")
+        raise ForbiddenUse(
+            f"the reply was not signed by the grader's watcher, so it cannot confirm that the answer does not use {modules}"
+        )
     if reply.forbidden:
         raise ForbiddenUse(f"this question may not use {modules}, and at run time the notebook {reply.forbidden}")
     return reply.body
-

@@ -82,8 +82,12 @@ class FileView:
     python: str
 
     def to_dict(self) -> dict:
-        return {"read_only": list(self.read_only), "links": [list(x) for x in self.links],
-                "left_out_of_sys_path": list(self.left_out), "python": self.python}
+        return {
+            "read_only": list(self.read_only),
+            "links": [list(x) for x in self.links],
+            "left_out_of_sys_path": list(self.left_out),
+            "python": self.python,
+        }
 
 
 def _real(path: str | Path) -> str:
@@ -94,13 +98,18 @@ def _is_within(path: str, root: str) -> bool:
     return path == root or path.startswith(root.rstrip("/") + "/")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def interpreter_sys_path(python: str) -> tuple[str, ...]:
     """``sys.path`` of a fresh ``python`` started in an empty folder with an empty environment."""
     with tempfile.TemporaryDirectory() as empty:
         out = subprocess.run(
             [python, "-c", "import json, sys; print(json.dumps(sys.path))"],
-            cwd=empty, env={"PATH": os.defpath, "HOME": empty}, capture_output=True, text=True, timeout=60, check=True,
+            cwd=empty,
+            env={"PATH": os.defpath, "HOME": empty},
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=True,
         )
     return tuple(p for p in json.loads(out.stdout) if p and p != empty)
 
@@ -109,7 +118,7 @@ def _package_dir(name: str) -> str | None:
     spec = importlib.util.find_spec(name)
     if spec is None or not spec.submodule_search_locations:
         return None
-    return _real(list(spec.submodule_search_locations)[0])
+    return _real(next(iter(spec.submodule_search_locations)))
 
 
 def _shared_libpython() -> list[str]:
@@ -120,7 +129,7 @@ def _shared_libpython() -> list[str]:
     return [os.path.join(libdir, n) for n in names if n and os.path.exists(os.path.join(libdir, n))]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def file_view(python: str = sys.executable) -> FileView:
     """The allow-list: what a kernel run by ``python`` may read, computed from the installation."""
     prefixes = {_real(sys.prefix), _real(sys.base_prefix)}
@@ -203,8 +212,15 @@ def _bwrap() -> str | None:
 
 
 def bwrap_command(
-    *, kernel_argv: list[str], channel_dir: str, submission_fd: int, submission_name: str,
-    disk_bytes: int, env: dict[str, str], uid: int | None, extra_ro: list[tuple[str, str]] = (),
+    *,
+    kernel_argv: list[str],
+    channel_dir: str,
+    submission_fd: int,
+    submission_name: str,
+    disk_bytes: int,
+    env: dict[str, str],
+    uid: int | None,
+    extra_ro: list[tuple[str, str]] = (),
     view: FileView | None = None,
 ) -> BwrapLaunch:
     """The bwrap argv that runs ``kernel_argv`` with exactly the allow-list of this module.
@@ -218,8 +234,17 @@ def bwrap_command(
         raise SandboxUnavailableError("bubblewrap (bwrap) is not installed: " + INSTALL_HINT)
     view = view or file_view()
     argv = [
-        bwrap, "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
-        "--hostname", "sandbox", "--die-with-parent", "--new-session", "--clearenv",
+        bwrap,
+        "--unshare-pid",
+        "--unshare-net",
+        "--unshare-ipc",
+        "--unshare-uts",
+        "--unshare-cgroup-try",
+        "--hostname",
+        "sandbox",
+        "--die-with-parent",
+        "--new-session",
+        "--clearenv",
     ]
     if uid is None:
         argv += ["--unshare-user", "--disable-userns"]
@@ -274,7 +299,7 @@ def _ancestors(paths: list[str]) -> list[str]:
     return [f for f in found if not any(_is_within(f, link) for link in links)]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def bwrap_version() -> str:
     bwrap = _bwrap()
     if bwrap is None:
@@ -285,7 +310,7 @@ def bwrap_version() -> str:
         return ""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _probe(python: str, uid: int | None) -> str | None:
     """None when a trivial sandbox like a kernel's starts here; else why not."""
     if not sys.platform.startswith("linux"):
@@ -298,9 +323,17 @@ def _probe(python: str, uid: int | None) -> str | None:
         os.close(write)
         try:
             launch = bwrap_command(
-                kernel_argv=[python, "-c", "import os, sys; sys.exit(0 if os.path.exists('/sandbox/work/probe') else 3)"],
-                channel_dir=channel, submission_fd=read, submission_name="probe", disk_bytes=1 << 20,
-                env=kernel_environment(), uid=None if uid is None else uid,
+                kernel_argv=[
+                    python,
+                    "-c",
+                    "import os, sys; sys.exit(0 if os.path.exists('/sandbox/work/probe') else 3)",
+                ],
+                channel_dir=channel,
+                submission_fd=read,
+                submission_name="probe",
+                disk_bytes=1 << 20,
+                env=kernel_environment(),
+                uid=None if uid is None else uid,
             )
             done = subprocess.run(launch.argv, pass_fds=launch.pass_fds, capture_output=True, text=True, timeout=60)
         except (OSError, subprocess.SubprocessError) as exc:

@@ -42,11 +42,11 @@ from typing import Any
 import nbformat
 import zmq
 import zmq.asyncio
-from zmq.utils.monitor import parse_monitor_message
 from jupyter_client import AsyncKernelManager
 from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
 from nbclient.exceptions import DeadKernelError
+from zmq.utils.monitor import parse_monitor_message
 
 from . import isolation, wire
 from .testing import StudentError
@@ -91,7 +91,7 @@ class Limits:
     def to_dict(self) -> dict:
         return dict(self.__dict__)
 
-    def with_settings(self, settings: dict) -> "Limits":
+    def with_settings(self, settings: dict) -> Limits:
         """These limits with ``cell_timeout``/``test_timeout``/``submission_timeout``/``memory_mb`` replaced."""
         values = self.to_dict()
         for key, value in settings.items():
@@ -162,7 +162,9 @@ class _Client(NotebookClient):
                 outs.append(nbformat.v4.new_output("stream", name=msg["content"].get("name", "stdout"), text=text))
             outs.append(
                 nbformat.v4.new_output(
-                    "stream", name="stderr", text=f"\n[grader: output beyond {self.cell_output_chars:,} characters was dropped]\n"
+                    "stream",
+                    name="stderr",
+                    text=f"\n[grader: output beyond {self.cell_output_chars:,} characters was dropped]\n",
                 )
             )
             return None
@@ -199,19 +201,24 @@ def _kernel_sys_path() -> tuple[str, ...]:
 def _write_kernel_spec(spec_root: Path, argv: list[str], interrupt_mode: str) -> Path:
     spec_dir = spec_root / _SPEC_NAME
     spec_dir.mkdir(parents=True, exist_ok=True)
-    spec = {"argv": argv, "display_name": "robotraj grading sandbox", "language": "python", "interrupt_mode": interrupt_mode}
+    spec = {
+        "argv": argv,
+        "display_name": "robotraj grading sandbox",
+        "language": "python",
+        "interrupt_mode": interrupt_mode,
+    }
     (spec_dir / "kernel.json").write_text(json.dumps(spec))
     return spec_root
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _matplotlib_cache() -> Path | None:
     try:
         import matplotlib  # lazy: matplotlib is optional for the grader; this only warms its font cache
         from matplotlib import font_manager  # noqa: F401  (builds the font cache once)
 
         return Path(matplotlib.get_cachedir())
-    except Exception:  # noqa: BLE001 - without it the kernel builds its own cache
+    except Exception:
         return None
 
 
@@ -224,8 +231,9 @@ class SandboxKernel:
     private too, except this kernel's own ``work`` and ``home`` directories.
     """
 
-    def __init__(self, run_root: Path, submission: Path, limits: Limits, private: list[Path],
-                 agent_config: dict | None = None):
+    def __init__(
+        self, run_root: Path, submission: Path, limits: Limits, private: list[Path], agent_config: dict | None = None
+    ):
         self.limits = limits
         #: JSON-able settings handed to the agent's ``install`` before any student code runs.
         self.agent_config = dict(agent_config or {})
@@ -325,8 +333,11 @@ class SandboxKernel:
         ipc = sys.platform != "win32"
         settings = {"transport": "ipc", "ip": str(self.channels / "s")} if ipc else {}
         km = AsyncKernelManager(
-            kernel_name=_SPEC_NAME, kernel_spec_manager=KernelSpecManager(kernel_dirs=[str(spec_root)]),
-            connection_file=str(self.channels / "connection.json"), context=self.context, **settings,
+            kernel_name=_SPEC_NAME,
+            kernel_spec_manager=KernelSpecManager(kernel_dirs=[str(spec_root)]),
+            connection_file=str(self.channels / "connection.json"),
+            context=self.context,
+            **settings,
         )
         km.write_connection_file()
         if self.uid is not None:
@@ -361,21 +372,36 @@ class SandboxKernel:
             os.lseek(data, 0, os.SEEK_SET)
             launch = isolation.bwrap_command(
                 kernel_argv=[sys.executable, str(_SANDBOX_SCRIPT), "-f", "{connection_file}"],
-                channel_dir=str(self.channels), submission_fd=data, submission_name=self.submission_name,
-                disk_bytes=self.limits.disk_bytes, env=env, uid=self.uid, extra_ro=fonts,
+                channel_dir=str(self.channels),
+                submission_fd=data,
+                submission_name=self.submission_name,
+                disk_bytes=self.limits.disk_bytes,
+                env=env,
+                uid=self.uid,
+                extra_ro=fonts,
             )
             _write_kernel_spec(spec_root, launch.argv, "message")
             self.km = self._kernel_manager(spec_root)
-            await self.km.start_kernel(cwd=str(self.base), env={"PATH": os.defpath}, stdout=self._log, stderr=self._log,
-                                       pass_fds=launch.pass_fds)
+            await self.km.start_kernel(
+                cwd=str(self.base),
+                env={"PATH": os.defpath},
+                stdout=self._log,
+                stderr=self._log,
+                pass_fds=launch.pass_fds,
+            )
         finally:
             os.close(data)
         self.isolation_report = dict(launch.report, bwrap_version=isolation.bwrap_version())
 
     def _local_report(self) -> dict:
         if self.limits.sandbox:
-            return {"mode": "local", "namespaces": [], "network": "the host's",
-                    "filesystem": "the host's, narrowed by Landlock where available", "environment": "built from scratch"}
+            return {
+                "mode": "local",
+                "namespaces": [],
+                "network": "the host's",
+                "filesystem": "the host's, narrowed by Landlock where available",
+                "environment": "built from scratch",
+            }
         return {"mode": "none", "namespaces": [], "network": "the host's", "filesystem": "the host's"}
 
     def _watch_for_drops(self) -> None:
@@ -413,9 +439,13 @@ class SandboxKernel:
     def message_report(self) -> dict:
         """The message bounds and what they dropped, for the report."""
         ignored = self.client.ignored_messages if self.client is not None else 0
-        return {"max_bytes": self.limits.iopub_message_bytes, "queue": self.limits.iopub_queue,
-                "per_notebook": self.limits.iopub_messages, "dropped_oversize": self.dropped_messages["oversize"],
-                "ignored_over_count": ignored}
+        return {
+            "max_bytes": self.limits.iopub_message_bytes,
+            "queue": self.limits.iopub_queue,
+            "per_notebook": self.limits.iopub_messages,
+            "dropped_oversize": self.dropped_messages["oversize"],
+            "ignored_over_count": ignored,
+        }
 
     async def start(self) -> None:
         if self._log is None:
@@ -428,7 +458,7 @@ class SandboxKernel:
             self.kc = self.km.client(context=self.context)
             self.kc.start_channels()
             await self.kc.wait_for_ready(timeout=self.limits.startup_timeout)
-        except Exception as exc:  # noqa: BLE001 - reported, the run goes on
+        except Exception as exc:
             raise StudentError(f"the kernel did not start ({type(exc).__name__}: {exc}); see the kernel log") from None
         self._watch_for_drops()
         report = (self.channels if self.bubblewrap else self.home) / "sandbox.json"
@@ -438,11 +468,18 @@ class SandboxKernel:
             self.sandbox_report = {}
         self.isolation_report["inner"] = self.sandbox_report
         self.client = _Client(
-            nbformat.v4.new_notebook(), self.km, self.limits.cell_output_chars, self.limits.total_output_chars,
+            nbformat.v4.new_notebook(),
+            self.km,
+            self.limits.cell_output_chars,
+            self.limits.total_output_chars,
             self.limits.iopub_messages,
-            timeout=int(math.ceil(self.limits.cell_timeout)), allow_errors=True, interrupt_on_timeout=True,
+            timeout=math.ceil(self.limits.cell_timeout),
+            allow_errors=True,
+            interrupt_on_timeout=True,
             error_on_timeout={"ename": _TIMEOUT_ENAME, "evalue": "time limit", "traceback": []},
-            iopub_timeout=2, shell_timeout_interval=1, record_timing=False,
+            iopub_timeout=2,
+            shell_timeout_interval=1,
+            record_timing=False,
         )
         self.client.kc = self.kc
         self.client.on_cell_executed = self._remember_reply
@@ -476,7 +513,7 @@ class SandboxKernel:
         if self.km is not None:
             try:
                 await self.km.shutdown_kernel(now=True)
-            except Exception:  # noqa: BLE001 - already dead is fine
+            except Exception:
                 pass
             self.km = None
 
@@ -501,7 +538,9 @@ class SandboxKernel:
         await self.stop()
         self.restarts += 1
         if self.restarts > self.limits.max_restarts:
-            self.dead_reason = f"the kernel was restarted {self.limits.max_restarts} times ({why}); grading of this notebook stopped"
+            self.dead_reason = (
+                f"the kernel was restarted {self.limits.max_restarts} times ({why}); grading of this notebook stopped"
+            )
             return
         try:
             await self.start()
@@ -510,7 +549,7 @@ class SandboxKernel:
             return
         replay, self.history = self.history, []
         scratch = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(source) for source in replay])
-        for position, cell in enumerate(scratch.cells):
+        for position in range(len(scratch.cells)):
             if self.dead_reason is not None or time.monotonic() >= deadline:
                 return
             outcome = await self.run_cell(scratch, position, deadline)
@@ -527,7 +566,7 @@ class SandboxKernel:
         if remaining <= 0:
             return CellOutcome(index, "skipped", "the notebook's time limit was reached before this cell")
         self.client.nb = nb
-        self.client.timeout = max(1, int(math.ceil(min(self.limits.cell_timeout, remaining))))
+        self.client.timeout = max(1, math.ceil(min(self.limits.cell_timeout, remaining)))
         self.client.last_reply = None
         self.client.used_chars.pop(index, None)
         drops_before = self.dropped_messages["oversize"]
@@ -538,18 +577,26 @@ class SandboxKernel:
                 cell.outputs.append(nbformat.v4.new_output("stream", name="stderr", text=note))
         except DeadKernelError:
             await self._restart("the kernel died", deadline)
-            return CellOutcome(index, "crashed", "the kernel died while running this cell; it was restarted and the cells before it were run again")
-        except Exception as exc:  # noqa: BLE001 - an nbclient failure is this cell's failure
+            return CellOutcome(
+                index,
+                "crashed",
+                "the kernel died while running this cell; it was restarted and the cells before it were run again",
+            )
+        except Exception as exc:
             await self._restart(type(exc).__name__, deadline)
             return CellOutcome(
-                index, "crashed", f"the kernel stopped responding or sent unreadable messages ({type(exc).__name__}); it was restarted"
+                index,
+                "crashed",
+                f"the kernel stopped responding or sent unreadable messages ({type(exc).__name__}); it was restarted",
             )
         content = (self.client.last_reply or {}).get("content", {})
         if content.get("ename") == _TIMEOUT_ENAME:
             limit = f"{self.client.timeout} s"
             if not await self._responsive():
                 await self._restart("a cell ignored the interrupt", deadline)
-                return CellOutcome(index, "timeout", f"stopped after {limit}; the kernel ignored the interrupt and was restarted")
+                return CellOutcome(
+                    index, "timeout", f"stopped after {limit}; the kernel ignored the interrupt and was restarted"
+                )
             return CellOutcome(index, "timeout", f"stopped after {limit} (the cell time limit)")
         self.history.append(cell.source)
         if content.get("status") == "error":
@@ -561,7 +608,7 @@ class SandboxKernel:
         try:
             msg_id = self.kc.execute("", silent=True, store_history=False)
             return await self._shell_reply(msg_id, wait) is not None
-        except Exception:  # noqa: BLE001
+        except Exception:
             return False
 
     async def _shell_reply(self, msg_id: str, timeout: float) -> dict | None:
@@ -576,7 +623,7 @@ class SandboxKernel:
                 if not await self.km.is_alive():
                     return None
                 continue
-            except Exception:  # noqa: BLE001 - an unreadable message: the kernel's messaging is broken
+            except Exception:
                 return None
             if msg["parent_header"].get("msg_id") == msg_id:
                 return msg
@@ -591,7 +638,9 @@ class SandboxKernel:
             raise StudentError("the notebook's time limit was reached")
         nonce = secrets.token_hex(16)
         mimetype = wire.reply_mimetype(nonce)
-        msg_id = self.kc.execute(wire.request_code(nonce, request), silent=False, store_history=False, allow_stdin=False)
+        msg_id = self.kc.execute(
+            wire.request_code(nonce, request), silent=False, store_history=False, allow_stdin=False
+        )
         limit = time.monotonic() + timeout
         reply, replies = None, 0
         while True:
@@ -606,9 +655,11 @@ class SandboxKernel:
                     await self._restart("the kernel died", deadline)
                     raise StudentError("the kernel died while answering; it was restarted") from None
                 continue
-            except Exception as exc:  # noqa: BLE001 - e.g. the notebook broke the kernel's JSON
+            except Exception as exc:
                 await self._restart(type(exc).__name__, deadline)
-                raise StudentError(f"the kernel's messages could not be read ({type(exc).__name__}); it was restarted") from None
+                raise StudentError(
+                    f"the kernel's messages could not be read ({type(exc).__name__}); it was restarted"
+                ) from None
             if msg["parent_header"].get("msg_id") != msg_id:
                 continue
             kind, content = msg["msg_type"], msg["content"]
@@ -624,13 +675,15 @@ class SandboxKernel:
                 break
         await self._shell_reply(msg_id, 2.0)
         if replies != 1:
-            raise StudentError("the kernel sent no answer" if replies == 0 else "the kernel sent more than one answer to one request")
+            raise StudentError(
+                "the kernel sent no answer" if replies == 0 else "the kernel sent more than one answer to one request"
+            )
         return wire.decode_reply(reply, self.limits.reply_chars)
 
     async def _stop_request(self, msg_id: str, deadline: float) -> None:
         try:
             await self.km.interrupt_kernel()
-        except Exception:  # noqa: BLE001
+        except Exception:
             pass
         end = time.monotonic() + 3.0
         while time.monotonic() < end:
@@ -640,9 +693,13 @@ class SandboxKernel:
                 if not await self.km.is_alive():
                     break
                 continue
-            except Exception:  # noqa: BLE001
+            except Exception:
                 break
-            if msg["parent_header"].get("msg_id") == msg_id and msg["msg_type"] == "status" and msg["content"].get("execution_state") == "idle":
+            if (
+                msg["parent_header"].get("msg_id") == msg_id
+                and msg["msg_type"] == "status"
+                and msg["content"].get("execution_state") == "idle"
+            ):
                 await self._shell_reply(msg_id, 1.0)
                 return
         await self._restart("a request ignored the interrupt", deadline)

@@ -115,5 +115,7 @@ def release(solutions_dir: str | Path, assignments_dir: str | Path, check: bool 
             target.write_bytes(data)
             written.append(target)
     names = {p.name for p in sources}
-    extra = sorted(p for p in assignments_dir.glob("*.ipynb") if p.name not in names) if assignments_dir.is_dir() else []
+    extra = (
+        sorted(p for p in assignments_dir.glob("*.ipynb") if p.name not in names) if assignments_dir.is_dir() else []
+    )
     return ReleaseStatus(written, stale, extra)

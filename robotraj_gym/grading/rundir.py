@@ -88,8 +88,11 @@ class RunFolder:
         try:
             return subprocess.Popen(
                 [sys.executable, os.path.abspath(__file__), "--reap", str(self.path)],
-                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                start_new_session=True, close_fds=True,
+                stdin=subprocess.PIPE,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+                close_fds=True,
             )
         except OSError:
             return None  # remove_stale at the next start still cleans up
@@ -107,7 +110,7 @@ class RunFolder:
                 self._reaper.kill()
             self._reaper = None
 
-    def __enter__(self) -> "RunFolder":
+    def __enter__(self) -> RunFolder:
         return self
 
     def __exit__(self, *exc) -> None:

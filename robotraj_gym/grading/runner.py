@@ -17,8 +17,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import nbformat
+import numpy as np
 
 from .. import validation
 from . import forbid, wire
@@ -82,8 +82,14 @@ class KernelStudent(Student):
     request, and the grader then gives the whole question 0.
     """
 
-    def __init__(self, kernel: SandboxKernel, loop: asyncio.AbstractEventLoop, test_deadline: float, deadline: float,
-                 forbid: tuple[str, ...] = ()):
+    def __init__(
+        self,
+        kernel: SandboxKernel,
+        loop: asyncio.AbstractEventLoop,
+        test_deadline: float,
+        deadline: float,
+        forbid: tuple[str, ...] = (),
+    ):
         self.kernel, self.loop = kernel, loop
         self.test_deadline, self.deadline = test_deadline, deadline
         key = getattr(kernel, "agent_config", {}).get("key")
@@ -108,7 +114,9 @@ class KernelStudent(Student):
             reply = future.result()
         except StudentError as exc:
             if self.forbidden is None and str(exc) == "the kernel sent a malformed answer":
-                self.forbidden = f"the grader's watcher could not confirm that the answer does not use {', '.join(self.forbid)}"
+                self.forbidden = (
+                    f"the grader's watcher could not confirm that the answer does not use {', '.join(self.forbid)}"
+                )
             raise
         try:
             body = forbid.check_reply(reply, request, self.key)
@@ -139,19 +147,31 @@ def _run_test(spec: TestSpec, student: Student, rng: np.random.Generator) -> tup
         return 0.0, _short(str(exc)), None
     except TestBugError as exc:
         return 0.0, str(exc), f"test {spec.name}: {exc}"
-    except Exception as exc:  # noqa: BLE001 - e.g. a string where a number was expected
+    except Exception as exc:
         return 0.0, _short(f"the test raised {type(exc).__name__}: {exc}"), None
     if outcome is None:
         return 1.0, "", None
     try:
         fraction = validation.in_range("score", outcome, 0.0, 1.0, what="the fraction of a test's points earned")
     except validation.InvalidArgumentError as exc:
-        return 0.0, "the test returned an invalid score", f"test {spec.name} returned {outcome!r}, not None or a number in [0, 1] ({exc})"
+        return (
+            0.0,
+            "the test returned an invalid score",
+            f"test {spec.name} returned {outcome!r}, not None or a number in [0, 1] ({exc})",
+        )
     return fraction, "" if fraction == 1 else f"partial credit: {fraction:.0%}", None
 
 
-async def _grade_question(question: Question, tests, kernel: SandboxKernel, result: SubmissionResult,
-                          seed: int, deadline: float, limits: Limits, reason: str | None) -> QuestionResult:
+async def _grade_question(
+    question: Question,
+    tests,
+    kernel: SandboxKernel,
+    result: SubmissionResult,
+    seed: int,
+    deadline: float,
+    limits: Limits,
+    reason: str | None,
+) -> QuestionResult:
     qr = QuestionResult(question.id, question.title, question.points, forbidden=reason)
     loop = asyncio.get_running_loop()
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="robotraj-test")
@@ -173,7 +193,11 @@ async def _grade_question(question: Question, tests, kernel: SandboxKernel, resu
                 # Requests stop at the test's limit; this only guards against a test that hangs by itself.
                 fraction, message, error = await asyncio.wait_for(future, test_limit + 15)
             except asyncio.TimeoutError:
-                fraction, message, error = 0.0, "the test did not finish", f"test {spec.name} of {question.id} hung in the grader"
+                fraction, message, error = (
+                    0.0,
+                    "the test did not finish",
+                    f"test {spec.name} of {question.id} hung in the grader",
+                )
                 pool.shutdown(wait=False, cancel_futures=True)
                 pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="robotraj-test")
             tr.seconds = round(time.monotonic() - start, 3)
@@ -201,14 +225,20 @@ def read_submission(path: Path):
     if not isinstance(nb.get("cells"), list):
         raise ValueError("it has no list of cells")
     for cell in nb.cells:
-        if not isinstance(cell, dict) or not isinstance(cell.get("source"), str) or not isinstance(cell.get("metadata", {}), dict):
+        if (
+            not isinstance(cell, dict)
+            or not isinstance(cell.get("source"), str)
+            or not isinstance(cell.get("metadata", {}), dict)
+        ):
             raise ValueError("a cell is malformed")
     return nb
 
 
 def _code_cells(nb) -> list[int]:
     """Indices of the submitted cells the grader runs: code, not a test cell, not empty."""
-    return [i for i, c in enumerate(nb.cells) if c.get("cell_type") == "code" and not is_test_cell(c) and c.source.strip()]
+    return [
+        i for i, c in enumerate(nb.cells) if c.get("cell_type") == "code" and not is_test_cell(c) and c.source.strip()
+    ]
 
 
 async def grade_notebook(
@@ -225,12 +255,15 @@ async def grade_notebook(
     """Grade ``submission``; returns the result and the executed notebook (or None)."""
     started = time.monotonic()
     deadline = started + limits.submission_timeout
-    all_tests = {q.id: [(tc, s) for tc, s in collect_tests(q) if not public_only or tc.visibility == "public"] for q in assignment.questions}
+    all_tests = {
+        q.id: [(tc, s) for tc, s in collect_tests(q) if not public_only or tc.visibility == "public"]
+        for q in assignment.questions
+    }
     max_score = sum(s.points for tests in all_tests.values() for _, s in tests)
     result = SubmissionResult(str(submission), key, assignment.name, seed, max_score)
     try:
         nb = read_submission(submission)
-    except Exception as exc:  # noqa: BLE001 - any unreadable submission earns 0 with the reason
+    except Exception as exc:
         note = f"the submission is not a readable notebook: {_short(str(exc), 300)}"
         result.notes.append(note)
         result.questions = [_zero(q, all_tests[q.id], note) for q in assignment.questions]
@@ -240,7 +273,9 @@ async def grade_notebook(
     cells = _code_cells(nb)
     sources = [(i, nb.cells[i].source) for i in cells]
     reasons = {q.id: forbid_reasons(sources, q.forbid) if q.forbid else None for q in assignment.questions}
-    kernel = SandboxKernel(run_root, submission, limits, private, agent_config=forbid.agent_config(assignment.questions))
+    kernel = SandboxKernel(
+        run_root, submission, limits, private, agent_config=forbid.agent_config(assignment.questions)
+    )
     try:
         try:
             await kernel.start()
@@ -256,13 +291,19 @@ async def grade_notebook(
             if outcome.status != "ok":
                 result.cells.append({"index": index, "status": outcome.status, "message": outcome.message})
         for q in assignment.questions:
-            result.questions.append(await _grade_question(q, all_tests[q.id], kernel, result, seed, deadline, limits, reasons[q.id]))
+            result.questions.append(
+                await _grade_question(q, all_tests[q.id], kernel, result, seed, deadline, limits, reasons[q.id])
+            )
         result.kernel_restarts = kernel.restarts
         result.isolation = dict(kernel.isolation_report, messages=kernel.message_report())
-    except Exception as exc:  # noqa: BLE001 - a grader bug must not stop the run
+    except Exception as exc:
         result.grader_errors.append(f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}")
         done = {qr.id for qr in result.questions}
-        result.questions += [_zero(q, all_tests[q.id], "not graded: internal grader error") for q in assignment.questions if q.id not in done]
+        result.questions += [
+            _zero(q, all_tests[q.id], "not graded: internal grader error")
+            for q in assignment.questions
+            if q.id not in done
+        ]
     finally:
         await kernel.close()
         result.score = round(sum(q.points for q in result.questions), 6)

@@ -49,7 +49,7 @@ def _python_source(source: str) -> str:
         from IPython.core.inputtransformer2 import TransformerManager  # lazy: IPython is optional and slow to import
 
         return TransformerManager().transform_cell(source)
-    except Exception:  # noqa: BLE001 - fall back to the raw text
+    except Exception:
         return source
 
 
@@ -57,12 +57,12 @@ def _within(name: str, module: str) -> bool:
     return name == module or name.startswith(module + ".")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _public_names(module: str) -> frozenset[str]:
     """Public names a forbidden module exports (empty when it can't be imported here)."""
     try:
         mod = importlib.import_module(module)
-    except Exception:  # noqa: BLE001
+    except Exception:
         return frozenset()
     names = getattr(mod, "__all__", None) or [n for n in dir(mod) if not n.startswith("_")]
     return frozenset(str(n) for n in names)

@@ -29,8 +29,9 @@ from __future__ import annotations
 
 import contextvars
 import inspect
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -41,16 +42,16 @@ from . import _kernel_rpc, wire
 from .errors import StudentError, TestBugError  # noqa: F401  (part of the tests' API)
 
 __all__ = [
-    "test",
-    "TestSpec",
+    "AxesData",
+    "FigureData",
+    "LineData",
     "Student",
     "StudentError",
-    "FigureData",
-    "AxesData",
-    "LineData",
+    "TestSpec",
     "assert_close",
     "assert_equal",
     "assert_true",
+    "test",
 ]
 
 #: Parameters a test function may ask for.
@@ -111,7 +112,9 @@ def _as_number_array(value: Any, what: str) -> np.ndarray:
     return arr
 
 
-def assert_close(actual: Any, expected: Any, *, rtol: float = 1e-6, atol: float = 1e-9, what: str = "the result") -> None:
+def assert_close(
+    actual: Any, expected: Any, *, rtol: float = 1e-6, atol: float = 1e-9, what: str = "the result"
+) -> None:
     """Numbers or arrays equal within ``atol + rtol * |expected|``, same shape.
 
     The comparison is done here, on plain data, with the grader's numpy.
@@ -130,7 +133,9 @@ def assert_close(actual: Any, expected: Any, *, rtol: float = 1e-6, atol: float 
     tol = atol + rtol * np.abs(e[finite] if e.ndim else e)
     if np.any(err > tol):
         if e.ndim == 0:
-            raise AssertionError(f"{what} is {_short(float(a))}, expected {_short(float(e))} (tolerance {float(tol):.3g})")
+            raise AssertionError(
+                f"{what} is {_short(float(a))}, expected {_short(float(e))} (tolerance {float(tol):.3g})"
+            )
         worst = int(np.argmax(err - tol))
         index = tuple(int(i) for i in np.argwhere(finite)[worst])
         raise AssertionError(
@@ -189,7 +194,7 @@ class FigureData:
         return [line for ax in self.axes for line in ax.lines]
 
     @classmethod
-    def from_plain(cls, data: Any) -> "FigureData":
+    def from_plain(cls, data: Any) -> FigureData:
         """Build from the plain data the kernel sends; raises StudentError when malformed."""
         try:
             axes = []
@@ -199,7 +204,9 @@ class FigureData:
                     x = np.asarray(line["x"], dtype=float).reshape(-1)
                     y = np.asarray(line["y"], dtype=float).reshape(-1)
                     lines.append(LineData(x, y, str(line.get("label", ""))))
-                axes.append(AxesData(str(ax.get("title", "")), str(ax.get("xlabel", "")), str(ax.get("ylabel", "")), lines))
+                axes.append(
+                    AxesData(str(ax.get("title", "")), str(ax.get("xlabel", "")), str(ax.get("ylabel", "")), lines)
+                )
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise StudentError(f"the figure could not be read: {exc}") from None
         return cls(axes)
@@ -253,7 +260,7 @@ def _run_here(spec: TestSpec) -> None:
     except (AssertionError, StudentError) as exc:
         print(f"{spec.name}: failed ({spec.points:g} points): {exc}")
         return
-    except Exception as exc:  # noqa: BLE001 - shown to the student, like the grader does
+    except Exception as exc:
         print(f"{spec.name}: failed ({spec.points:g} points): the test raised {type(exc).__name__}: {exc}")
         return
     if result is None:

@@ -59,7 +59,13 @@ def encode_plain(value: Any) -> Any:
 def plain_request(kind: str, name: str, args: list, kwargs: dict, max_items: int = 1_000_000) -> dict:
     if not isinstance(name, str) or not name.isidentifier():
         raise ValueError(f"a student name must be an identifier, got {name!r}")
-    return {"kind": kind, "name": name, "args": encode_plain(list(args)), "kwargs": encode_plain(dict(kwargs)), "max_items": int(max_items)}
+    return {
+        "kind": kind,
+        "name": name,
+        "args": encode_plain(list(args)),
+        "kwargs": encode_plain(dict(kwargs)),
+        "max_items": int(max_items),
+    }
 
 
 def request_code(nonce: str, request: dict) -> str:
@@ -85,7 +91,7 @@ def _from_tagged(value: Any) -> Any:
     if isinstance(value, dict):
         if len(value) != 1:
             raise ValueError("untagged object in a reply")
-        (tag, body), = value.items()
+        ((tag, body),) = value.items()
         if tag == "$float":
             if body not in ("nan", "inf", "-inf"):
                 raise ValueError("bad $float")

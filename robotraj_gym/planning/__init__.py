@@ -4,7 +4,14 @@
 * :func:`lspb`: linear segments with parabolic blends (eqs. 7.1-7.9).
 """
 
-from .cartesian import CartesianPlan, JointSpacePlan, PathReport, PlanComparison, cartesian_line, compare_joint_cartesian
+from .cartesian import (
+    CartesianPlan,
+    JointSpacePlan,
+    PathReport,
+    PlanComparison,
+    cartesian_line,
+    compare_joint_cartesian,
+)
 from .errors import InfeasibleTrajectoryError
 from .lspb import blend_time, lspb, minimum_time
 from .polynomial import cubic, cubic_coefficients, quintic, quintic_coefficients
@@ -12,26 +19,26 @@ from .trajectory import SERVO_PERIOD, Samples, Trajectory
 from .via import cubic_via, heuristic_velocities, lspb_via, quintic_via, spline_velocities
 
 __all__ = [
-    "Trajectory",
-    "Samples",
     "SERVO_PERIOD",
+    "CartesianPlan",
     "InfeasibleTrajectoryError",
-    "cubic",
-    "quintic",
-    "lspb",
+    "JointSpacePlan",
+    "PathReport",
+    "PlanComparison",
+    "Samples",
+    "Trajectory",
     "blend_time",
-    "minimum_time",
-    "cubic_coefficients",
-    "quintic_coefficients",
-    "cubic_via",
-    "quintic_via",
-    "lspb_via",
-    "heuristic_velocities",
-    "spline_velocities",
     "cartesian_line",
     "compare_joint_cartesian",
-    "CartesianPlan",
-    "JointSpacePlan",
-    "PlanComparison",
-    "PathReport",
+    "cubic",
+    "cubic_coefficients",
+    "cubic_via",
+    "heuristic_velocities",
+    "lspb",
+    "lspb_via",
+    "minimum_time",
+    "quintic",
+    "quintic_coefficients",
+    "quintic_via",
+    "spline_velocities",
 ]

@@ -47,7 +47,9 @@ def _taylor_shift(coeffs: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return coeffs
 
 
-def merge_joint_pieces(breaks: np.ndarray, coeffs: np.ndarray, facts: dict, *, shared: bool | None = None) -> Trajectory:
+def merge_joint_pieces(
+    breaks: np.ndarray, coeffs: np.ndarray, facts: dict, *, shared: bool | None = None
+) -> Trajectory:
     """One :class:`Trajectory` from per-joint pieces.
 
     Parameters
@@ -62,11 +64,15 @@ def merge_joint_pieces(breaks: np.ndarray, coeffs: np.ndarray, facts: dict, *, s
         The caller already knows whether all joints share their breakpoints
         (within ``_MERGE_RTOL``); None makes this function check.
     """
-    m, k, n = coeffs.shape
+    m, _k, n = coeffs.shape
     end = float(breaks[-1, 0])
     inner = breaks[1:-1]
     if shared is None:
-        shared = n == 1 or m == 1 or np.maximum.reduce(np.abs(inner - inner[:, :1]), axis=None) <= _MERGE_RTOL * max(end, 1.0)
+        shared = (
+            n == 1
+            or m == 1
+            or np.maximum.reduce(np.abs(inner - inner[:, :1]), axis=None) <= _MERGE_RTOL * max(end, 1.0)
+        )
     if shared:
         # All joints share their breakpoints: nothing to merge.
         return Trajectory._from_parts(breaks[:, 0].copy(), coeffs, facts)

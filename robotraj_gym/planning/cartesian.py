@@ -60,18 +60,18 @@ from .polynomial import cubic_coefficients
 from .trajectory import SERVO_PERIOD, Samples, Trajectory
 
 __all__ = [
-    "cartesian_line",
-    "compare_joint_cartesian",
-    "CartesianPlan",
-    "JointSpacePlan",
-    "PlanComparison",
-    "CartesianSamples",
-    "PathReport",
-    "VelocityExcess",
-    "WorkspaceExit",
-    "BranchChange",
     "BRANCH_JUMP",
     "HAZARDS",
+    "BranchChange",
+    "CartesianPlan",
+    "CartesianSamples",
+    "JointSpacePlan",
+    "PathReport",
+    "PlanComparison",
+    "VelocityExcess",
+    "WorkspaceExit",
+    "cartesian_line",
+    "compare_joint_cartesian",
 ]
 
 #: A joint step larger than this between two ticks (rad) is a jump to
@@ -253,7 +253,9 @@ class PathReport:
             lines.append(f"  leaves the workspace at t = {w.time:.3f} s ({w.n_outside} ticks unreachable)")
         if self.branch_change:
             b = self.branch_change
-            change = f"{b.before} -> {b.after}" if b.before or b.after else f"a {b.jump:.3g} rad jump of joint {b.joint + 1}"
+            change = (
+                f"{b.before} -> {b.after}" if b.before or b.after else f"a {b.jump:.3g} rad jump of joint {b.joint + 1}"
+            )
             lines.append(f"  changes IK branch ({change}) at t = {b.time:.3f} s")
         lines.append(f"  hazards: {', '.join(f'{h} ({HAZARDS[h]})' for h in self.hazards) or 'none'}")
         return "\n".join(lines)
@@ -278,7 +280,7 @@ class _PlannedMove:
     def feasible(self) -> bool:
         return self.report.feasible
 
-    def require_feasible(self) -> "_PlannedMove":
+    def require_feasible(self) -> _PlannedMove:
         """Return self, or raise :class:`InfeasibleTrajectoryError` when some
         tick is unreachable (call this before executing the plan)."""
         exit_ = self.report.workspace_exit
@@ -386,8 +388,7 @@ def _check_robot(robot) -> None:
     missing = [name for name in _ROBOT_NEEDS if not hasattr(robot, name)]
     if missing:
         raise TypeError(
-            f"robot {type(robot).__name__} lacks {', '.join(missing)} of the robot interface "
-            "(see robotraj_gym.robots)"
+            f"robot {type(robot).__name__} lacks {', '.join(missing)} of the robot interface (see robotraj_gym.robots)"
         )
     if robot.task not in ("planar", "spatial"):
         raise ValueError(f"robot.task must be 'planar' or 'spatial', got {robot.task!r}")
@@ -399,7 +400,9 @@ def _endpoint(robot, pose, name: str) -> _Endpoint:
         return _Endpoint(arr[:3, 3].copy(), Rotation.from_matrix(arr[:3, :3]), arr.copy())
     arr = finite(name, pose)
     if arr.shape != (2,):
-        raise ValueError(f"{name} must be a planar position (x, y) of shape (2,) for {type(robot).__name__}, got shape {arr.shape}")
+        raise ValueError(
+            f"{name} must be a planar position (x, y) of shape (2,) for {type(robot).__name__}, got shape {arr.shape}"
+        )
     return _Endpoint(arr.copy(), None, arr.copy())
 
 
@@ -482,7 +485,9 @@ def _in_path_terms(exc: InfeasibleTrajectoryError, axes: _Axes) -> InfeasibleTra
     if j >= d:
         name = axes.names[j]
         message = str(exc).replace(f"joint {j}", f"orientation axis {name!r}")
-        return InfeasibleTrajectoryError(message, quantity=exc.quantity, asked=exc.asked, bound=exc.bound, kind=exc.kind)
+        return InfeasibleTrajectoryError(
+            message, quantity=exc.quantity, asked=exc.asked, bound=exc.bound, kind=exc.kind
+        )
     scale = axes.length / abs(axes.goal[j] - axes.start[j])  # axis share -> whole line
     asked, bound = exc.asked * scale, exc.bound * scale
     side = "below the minimum" if exc.kind == "minimum" else "above the maximum"
@@ -735,11 +740,11 @@ def _fk_samples(robot, s: Samples, jacobians: np.ndarray) -> CartesianSamples:
     return CartesianSamples(s.t, tool[:, :3, 3], twist[:, :3], grad[:, :3], rot, twist[:, 3:])
 
 
-def _joint_plan(robot, q_start, q_end, tf: float, blend: float, dt: float, a: _Endpoint, b: _Endpoint) -> JointSpacePlan:
-    if tf == 0.0:
-        trajectory = lspb(q_start, q_end, acc=1.0, v_max=1.0)  # zero-length: standstill
-    else:
-        trajectory = _joint_lspb(q_start, q_end, tf, blend)
+def _joint_plan(
+    robot, q_start, q_end, tf: float, blend: float, dt: float, a: _Endpoint, b: _Endpoint
+) -> JointSpacePlan:
+    # a zero-length move is a standstill
+    trajectory = lspb(q_start, q_end, acc=1.0, v_max=1.0) if tf == 0.0 else _joint_lspb(q_start, q_end, tf, blend)
     s = trajectory.sample(dt)
     jacobians = np.asarray(robot.jacobian(s.q))
     cart = _fk_samples(robot, s, jacobians)

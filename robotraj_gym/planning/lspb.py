@@ -16,7 +16,7 @@ from ._pieces import merge_joint_pieces
 from .errors import InfeasibleTrajectoryError, format_pair
 from .trajectory import Trajectory
 
-__all__ = ["lspb", "blend_time", "minimum_time"]
+__all__ = ["blend_time", "lspb", "minimum_time"]
 
 # Feasibility bounds are met "with equality" up to this relative rounding.
 _BOUND_RTOL = 1e-12

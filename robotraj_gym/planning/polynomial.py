@@ -11,7 +11,7 @@ import numpy as np
 from ..validation import endpoints, positive, scalar_or_per_joint
 from .trajectory import Trajectory
 
-__all__ = ["cubic", "quintic", "cubic_coefficients", "quintic_coefficients"]
+__all__ = ["cubic", "cubic_coefficients", "quintic", "quintic_coefficients"]
 
 
 def cubic_coefficients(q0, qf, v0, vf, T) -> np.ndarray:
@@ -23,7 +23,7 @@ def cubic_coefficients(q0, qf, v0, vf, T) -> np.ndarray:
     axis -2, giving ``(..., 4, n_joints)``.
     """
     D = qf - q0
-    out = np.empty(D.shape[:-1] + (4, D.shape[-1]))
+    out = np.empty((*D.shape[:-1], 4, D.shape[-1]))
     out[..., 0, :] = q0
     out[..., 1, :] = v0
     out[..., 2, :] = 3.0 * D / T**2 - (2.0 * v0 + vf) / T
@@ -42,7 +42,7 @@ def quintic_coefficients(q0, qf, v0, vf, a0, af, T) -> np.ndarray:
     a_5 = (12 D - 6 (vf + v0) T + (af - a0) T^2) / (2 T^5).
     """
     D = qf - q0
-    out = np.empty(D.shape[:-1] + (6, D.shape[-1]))
+    out = np.empty((*D.shape[:-1], 6, D.shape[-1]))
     T2 = T * T
     out[..., 0, :] = q0
     out[..., 1, :] = v0

@@ -26,14 +26,15 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Mapping
 from types import MappingProxyType
-from typing import Any, Mapping, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..validation import finite, positive
 
-__all__ = ["Trajectory", "Samples", "SERVO_PERIOD"]
+__all__ = ["SERVO_PERIOD", "Samples", "Trajectory"]
 
 #: The chapter's servo period (section 7.5): setpoints every 5 ms.
 SERVO_PERIOD = 0.005
@@ -66,7 +67,7 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
 _TIMES_PER_RUN = 12
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _derivative_operator(k: int, orders: tuple[int, ...]) -> np.ndarray:
     """Matrix ``(k * len(orders), k)`` mapping coefficients to those of derivatives.
 
@@ -151,7 +152,7 @@ class Trajectory:
 
     # Planners call this with arrays they built themselves and know to be valid.
     @classmethod
-    def _from_parts(cls, breaks: np.ndarray, coeffs: np.ndarray, facts: Mapping[str, Any] | None = None) -> "Trajectory":
+    def _from_parts(cls, breaks: np.ndarray, coeffs: np.ndarray, facts: Mapping[str, Any] | None = None) -> Trajectory:
         self = cls.__new__(cls)
         self._init(breaks, coeffs, dict(facts) if facts else {})
         return self
@@ -279,7 +280,7 @@ class Trajectory:
             outside = (flat < 0.0) | (flat > self._duration)
             if outside.any():
                 values[outside] = 0.0
-        return values.reshape(times.shape + (self.n_joints,))
+        return values.reshape((*times.shape, self.n_joints))
 
     def position(self, t) -> np.ndarray:
         return self.evaluate(t, 0)
@@ -315,7 +316,7 @@ class Trajectory:
         return Samples(times, values[:, :n], values[:, n : 2 * n], values[:, 2 * n :])
 
     # ------------------------------------------------------------ composition
-    def then(self, other: "Trajectory", *, tol: float = 1e-9) -> "Trajectory":
+    def then(self, other: Trajectory, *, tol: float = 1e-9) -> Trajectory:
         """This trajectory followed by ``other`` (shifted to start at our end).
 
         The junction must be continuous in position and velocity (within
@@ -333,7 +334,7 @@ class Trajectory:
         breaks = np.concatenate([self._breaks, other._breaks[1:] + self._duration])
         return Trajectory._from_parts(breaks, coeffs)
 
-    def _check_junction(self, other: "Trajectory", tol: float) -> None:
+    def _check_junction(self, other: Trajectory, tol: float) -> None:
         n = self.n_joints
         ends = self._evaluate(np.array([self._duration]), (0, 1))[0].reshape(2, n)
         starts = other._evaluate(np.array([0.0]), (0, 1))[0].reshape(2, n)
@@ -350,7 +351,9 @@ class Trajectory:
 
     def to_ppoly(self):
         """The same curve as a :class:`scipy.interpolate.PPoly` (descending powers)."""
-        from scipy.interpolate import PPoly  # lazy: scipy.interpolate is slow to import and only this converter needs it
+        from scipy.interpolate import (
+            PPoly,
+        )  # lazy: scipy.interpolate is slow to import and only this converter needs it
 
         c = np.transpose(self._coeffs[:, ::-1, :], (1, 0, 2))
         return PPoly(c, self._breaks, extrapolate=False)

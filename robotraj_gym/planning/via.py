@@ -33,7 +33,7 @@ from .lspb import minimum_time
 from .polynomial import cubic_coefficients, quintic_coefficients
 from .trajectory import Trajectory
 
-__all__ = ["cubic_via", "quintic_via", "lspb_via", "heuristic_velocities", "spline_velocities"]
+__all__ = ["cubic_via", "heuristic_velocities", "lspb_via", "quintic_via", "spline_velocities"]
 
 # Feasibility bounds are met "with equality" up to this relative rounding
 # (the same tolerance as the single-segment LSPB).
@@ -83,7 +83,9 @@ def _via_times(times, p: int) -> tuple[np.ndarray, np.ndarray]:
     steps = np.diff(t)
     if steps.min() <= 0.0:
         k = int(steps.argmin())
-        raise ValueError(f"times must be strictly increasing, got times[{k + 1}] = {t[k + 1]!r} after times[{k}] = {t[k]!r}")
+        raise ValueError(
+            f"times must be strictly increasing, got times[{k + 1}] = {t[k + 1]!r} after times[{k}] = {t[k]!r}"
+        )
     return t, steps[:, None]
 
 

@@ -10,4 +10,4 @@ the simulator or builds a robot: the named chapter figures of
 
 from .trajectory_plot import joint_colors, plot_trajectory, shade_blends
 
-__all__ = ["plot_trajectory", "joint_colors", "shade_blends"]
+__all__ = ["joint_colors", "plot_trajectory", "shade_blends"]

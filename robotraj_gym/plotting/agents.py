@@ -7,12 +7,12 @@ their outcome) that :func:`robotraj_gym.apps.agent_demo.agent_demo` plays.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["plot_learning_curve", "plot_agent_episodes", "episode_verdict"]
+__all__ = ["episode_verdict", "plot_agent_episodes", "plot_learning_curve"]
 
 
 def plot_learning_curve(rows: Sequence[dict], title: str) -> Figure:
@@ -56,8 +56,11 @@ def plot_agent_episodes(episodes: Sequence, title: str) -> Figure:
     rows = len(episodes)
     fig = Figure(figsize=(8.0, 3.1 * rows + 0.6), layout="constrained")
     axes = np.atleast_2d(fig.subplots(rows, 2))
-    for row, ep in zip(axes, episodes):
-        for ax, frame, label, s in ((row[0], ep.straight_frame, "straight", ep.straight), (row[1], ep.learned_frame, "learned", ep.learned)):
+    for row, ep in zip(axes, episodes, strict=False):
+        for ax, frame, label, s in (
+            (row[0], ep.straight_frame, "straight", ep.straight),
+            (row[1], ep.learned_frame, "learned", ep.learned),
+        ):
             ax.imshow(frame)
             ax.set_xticks([])
             ax.set_yticks([])

@@ -14,6 +14,8 @@ model: ``l1``, ``l2``, ``fk``, radii and limits) and the
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
@@ -33,7 +35,7 @@ _FRAME_COLORS = ("C3", "C2")  # tool x axis, tool y axis
 # ------------------------------------------------------------------ Fig 7.1
 def _draw_frame(ax, x: float, y: float, phi: float, size: float, alpha: float = 1.0) -> None:
     """A planar tool frame: its x axis (red) and y axis (green)."""
-    for angle, color in zip((phi, phi + np.pi / 2), _FRAME_COLORS):
+    for angle, color in zip((phi, phi + np.pi / 2), _FRAME_COLORS, strict=False):
         ax.annotate(
             "",
             (x + size * np.cos(angle), y + size * np.sin(angle)),
@@ -49,7 +51,7 @@ def fig_7_1() -> Figure:
     ticks = np.linspace(0.0, tf, 9)[1:-1]
     fig = Figure(figsize=(7.0, 5.2), layout="constrained")
     ax = fig.subplots()
-    for (_, *a), (_, *b) in zip(points[:-1], points[1:]):
+    for (_, *a), (_, *b) in itertools.pairwise(points):
         a, b = np.array(a, dtype=float), np.array(b, dtype=float)
         ax.plot([a[0], b[0]], [a[1], b[1]], color="0.6", lw=1, ls="--")
         for s in fraction.position(ticks)[:, 0]:
@@ -143,7 +145,12 @@ def _plot_joint_panels(ax_q, ax_v, robot, comparison: PlanComparison) -> None:
     for j, color in enumerate(colors):
         ax_q.plot(cart.joints.t, np.degrees(cart.joints.q[:, j]), color=color, lw=2, label=f"θ{j + 1} Cartesian")
         ax_q.plot(
-            joint.joints.t, np.degrees(joint.joints.q[:, j]), color=color, lw=1.2, ls="--", label=f"θ{j + 1} joint space"
+            joint.joints.t,
+            np.degrees(joint.joints.q[:, j]),
+            color=color,
+            lw=1.2,
+            ls="--",
+            label=f"θ{j + 1} joint space",
         )
         ax_v.plot(cart.joints.t, cart.joints.qd[:, j], color=color, lw=2, label=f"θ̇{j + 1} Cartesian")
         ax_v.plot(joint.joints.t, joint.joints.qd[:, j], color=color, lw=1.2, ls="--", label=f"θ̇{j + 1} joint space")
@@ -164,12 +171,17 @@ def _plot_joint_panels(ax_q, ax_v, robot, comparison: PlanComparison) -> None:
 
 
 def _draw_joint_limits(ax, robot, colors) -> None:
-    for (lo, hi), color in zip(robot.joint_limits, colors):
+    for (lo, hi), color in zip(robot.joint_limits, colors, strict=False):
         for bound in (lo, hi):
             if np.isfinite(bound):
                 ax.axhline(np.degrees(bound), color=color, lw=0.8, ls=":")
                 ax.annotate(
-                    "limit", (0, np.degrees(bound)), textcoords="offset points", xytext=(2, 2), fontsize="x-small", color=color
+                    "limit",
+                    (0, np.degrees(bound)),
+                    textcoords="offset points",
+                    xytext=(2, 2),
+                    fontsize="x-small",
+                    color=color,
                 )
 
 

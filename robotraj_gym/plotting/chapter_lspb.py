@@ -8,14 +8,14 @@ from ..chapter import EXAMPLE_7_1, FIG_7_6
 from ..planning import lspb
 from .trajectory_plot import joint_colors, plot_trajectory, shade_blends
 
-__all__ = ["fig_7_6", "fig_7_7", "fig_7_8", "example_7_1"]
+__all__ = ["example_7_1", "fig_7_6", "fig_7_7", "fig_7_8"]
 
 
 def fig_7_6() -> Figure:
     q0, qf, tf = FIG_7_6["q0"], FIG_7_6["qf"], FIG_7_6["tf"]
     fig = Figure(figsize=(7.0, 5.2), layout="constrained")
     ax_q, ax_v = fig.subplots(2, 1, sharex=True)
-    for acc, color in zip(FIG_7_6["accelerations"], ("C0", "C3")):
+    for acc, color in zip(FIG_7_6["accelerations"], ("C0", "C3"), strict=False):
         traj = lspb(q0, qf, tf=tf, acc=acc)
         s = traj.sample()
         label = f"|acc| = {acc:g} deg/s², tb = {traj.tb[0]:.3f} s"
@@ -66,7 +66,10 @@ def fig_7_8() -> Figure:
     q0, qf, tf, acc = EXAMPLE_7_1["q0"][0], EXAMPLE_7_1["qf"][0], EXAMPLE_7_1["tf"], EXAMPLE_7_1["acc"]
     traj = lspb(q0, qf, tf=tf, acc=acc)
     return plot_trajectory(
-        traj, unit="deg", labels=["θ"], title=f"Fig. 7.8: LSPB from {q0:g}° to {qf:g}° in {tf:g} s, |acc| = {acc:g} deg/s²"
+        traj,
+        unit="deg",
+        labels=["θ"],
+        title=f"Fig. 7.8: LSPB from {q0:g}° to {qf:g}° in {tf:g} s, |acc| = {acc:g} deg/s²",
     )
 
 
@@ -83,9 +86,16 @@ def example_7_1() -> Figure:
         for t in (tb, EXAMPLE_7_1["tf"] - tb):
             ax_q.axvline(t, color=color, ls=":", lw=1)
         ax_v.annotate(
-            f"{vmax:.1f}", (EXAMPLE_7_1["tf"] / 2, vmax), textcoords="offset points", xytext=(0, 4), ha="center", color=color
+            f"{vmax:.1f}",
+            (EXAMPLE_7_1["tf"] / 2, vmax),
+            textcoords="offset points",
+            xytext=(0, 4),
+            ha="center",
+            color=color,
         )
-        ax_q.annotate(f"t_b{j + 1}", (tb, float(traj.position(tb)[j])), textcoords="offset points", xytext=(6, -12), color=color)
+        ax_q.annotate(
+            f"t_b{j + 1}", (tb, float(traj.position(tb)[j])), textcoords="offset points", xytext=(6, -12), color=color
+        )
     shade_blends(ax_q, traj, [0, 1], colors)
     ax_q.set_ylabel("joint angle (deg)")
     ax_v.set_ylabel("velocity (deg/s)")
@@ -93,5 +103,7 @@ def example_7_1() -> Figure:
     for ax in (ax_q, ax_v):
         ax.grid(True, alpha=0.3)
     ax_q.legend(loc="upper left", fontsize="small")
-    ax_q.set_title(f"Example 7.1 (Fig. 7.9): LSPB, t_f = {EXAMPLE_7_1['tf']:g} s, |acc| = {EXAMPLE_7_1['acc']:g} deg/s²")
+    ax_q.set_title(
+        f"Example 7.1 (Fig. 7.9): LSPB, t_f = {EXAMPLE_7_1['tf']:g} s, |acc| = {EXAMPLE_7_1['acc']:g} deg/s²"
+    )
     return fig

@@ -14,7 +14,7 @@ from matplotlib.patches import Circle
 
 from .trajectory_plot import joint_colors
 
-__all__ = ["plot_tracking", "plot_fig_7_10"]
+__all__ = ["plot_fig_7_10", "plot_tracking"]
 
 
 def plot_tracking(log, *, title: str | None = None) -> Figure:
@@ -23,7 +23,7 @@ def plot_tracking(log, *, title: str | None = None) -> Figure:
     fig = Figure(figsize=(7.5, 7.0), layout="constrained")
     ax_q, ax_e, ax_v = fig.subplots(3, 1, sharex=True, height_ratios=[2, 1.2, 1.2])
     colors = joint_colors(log.n_joints)
-    for j, (name, color) in enumerate(zip(log.joint_names, colors)):
+    for j, (name, color) in enumerate(zip(log.joint_names, colors, strict=False)):
         ax_q.plot(log.t, deg(log.q_des[:, j]), color=color, ls="--", lw=1.5, label=f"{name} desired")
         ax_q.plot(log.t, deg(log.q[:, j]), color=color, lw=2.5, alpha=0.45, label=f"{name} measured")
         rms = deg(log.rms_error[j])
@@ -39,7 +39,9 @@ def plot_tracking(log, *, title: str | None = None) -> Figure:
         ax.grid(True, alpha=0.3)
     ax_q.legend(loc="best", fontsize="small", ncol=2)
     ax_e.legend(loc="best", fontsize="small")
-    ax_q.set_title(title or f"{log.robot}: desired (dashed) vs measured (solid), servo period {log.servo_dt * 1e3:g} ms")
+    ax_q.set_title(
+        title or f"{log.robot}: desired (dashed) vs measured (solid), servo period {log.servo_dt * 1e3:g} ms"
+    )
     return fig
 
 
@@ -73,7 +75,9 @@ def _workspace_panel(ax, runs) -> None:
             f"contact at {hit:.3f} s", tip, textcoords="offset points", xytext=(10, -18), color="C3", fontsize="small"
         )
     via_points = _arm_points(np.atleast_2d(runs.via_point), runs.link_lengths)
-    ax.plot(via_points[0, :, 0], via_points[0, :, 1], ":", color="C0", lw=1.2, label="via point (the blend passes near it)")
+    ax.plot(
+        via_points[0, :, 0], via_points[0, :, 1], ":", color="C0", lw=1.2, label="via point (the blend passes near it)"
+    )
     reach = sum(runs.link_lengths)
     ax.add_patch(Circle((0.0, 0.0), reach, fill=False, ls=":", color="0.6"))
     ax.plot([0], [0], "ks", ms=7)
@@ -111,7 +115,11 @@ def plot_fig_7_10(runs) -> Figure:
     _workspace_panel(ax_xy, runs)
     _joints_panel(ax_q, runs)
     straight, via = runs.straight, runs.via
-    hit = f"hits the obstacle at {straight.first_contact_time:.3f} s" if straight.collided else "does not touch the obstacle"
+    hit = (
+        f"hits the obstacle at {straight.first_contact_time:.3f} s"
+        if straight.collided
+        else "does not touch the obstacle"
+    )
     clearance = min(via.clearance.values())
     fig.suptitle(
         f"Fig. 7.10: the straight joint-space LSPB {hit}; the via-point LSPB clears it by {clearance:.3f} m "

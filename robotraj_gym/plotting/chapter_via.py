@@ -7,7 +7,7 @@ marks on their own plans.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -16,7 +16,7 @@ from ..chapter import FIG_7_5, FIG_7_11
 from ..planning import Trajectory, cubic_via, lspb_via
 from .trajectory_plot import shade_blends
 
-__all__ = ["fig_7_5", "fig_7_11", "mark_via_points", "mark_acceleration_jumps", "draw_straight_segments"]
+__all__ = ["draw_straight_segments", "fig_7_5", "fig_7_11", "mark_acceleration_jumps", "mark_via_points"]
 
 # Just either side of a junction, to read an acceleration from each piece.
 _SIDE = 1e-9
@@ -25,8 +25,10 @@ _SIDE = 1e-9
 def mark_via_points(ax, times, values, labels: Sequence[str] | None = None, color="C3") -> None:
     """Dots at the (time, position) of the points, with their names next to them."""
     ax.plot(times, values, "o", color=color, ms=6, zorder=5)
-    for t, q, name in zip(times, values, labels or []):
-        ax.annotate(name, (t, q), textcoords="offset points", xytext=(0, 8), ha="center", color=color, fontweight="bold")
+    for t, q, name in zip(times, values, labels or [], strict=False):
+        ax.annotate(
+            name, (t, q), textcoords="offset points", xytext=(0, 8), ha="center", color=color, fontweight="bold"
+        )
 
 
 def mark_acceleration_jumps(ax, traj: Trajectory, times, joint: int = 0, color="C3") -> list[tuple[float, float]]:
@@ -83,7 +85,7 @@ def fig_7_5() -> Figure:
     ax_v.set_ylabel("θ̇ (deg/s)")
     ax_a.set_ylabel("θ̈ (deg/s²)")
     ax_a.set_xlabel("time (s)")
-    ax_a.set_xticks(sorted({*range(0, int(times[-1]) + 1), times[1]}))
+    ax_a.set_xticks(sorted({*range(int(times[-1]) + 1), times[1]}))
     ax_q.margins(y=0.15)
     fig.suptitle(
         f"Fig. 7.5: two cubic segments for one joint, {points[0]:g}° → {points[1]:g}° → {points[2]:g}°\n"
@@ -118,7 +120,9 @@ def fig_7_11() -> Figure:
     for k, v in enumerate(traj.v[:, 0]):
         mid = 0.5 * (traj.blend_intervals[k, 1, 0] + traj.blend_intervals[k + 1, 0, 0])
         below = -12 if v >= 0 else 5
-        ax_v.annotate(f"{v:.1f}", (mid, v), textcoords="offset points", xytext=(0, below), ha="center", fontsize="small")
+        ax_v.annotate(
+            f"{v:.1f}", (mid, v), textcoords="offset points", xytext=(0, below), ha="center", fontsize="small"
+        )
     for k, tb in enumerate(traj.tb[:, 0]):
         start = traj.blend_intervals[k, 0, 0]
         where = ax_v.get_xaxis_transform()  # x in seconds, y as a fraction of the axes
@@ -134,7 +138,7 @@ def fig_7_11() -> Figure:
     ax_q.set_ylabel("θ (deg)")
     ax_v.set_ylabel("θ̇ (deg/s)")
     ax_v.set_xlabel("time (s)")
-    ax_v.set_xticks(T, [f"{t:g}\n{name}" for t, name in zip(T, FIG_7_11["labels"])])
+    ax_v.set_xticks(T, [f"{t:g}\n{name}" for t, name in zip(T, FIG_7_11["labels"], strict=False)])
     fig.suptitle(
         f"Fig. 7.11: a four-segment LSPB through via points B, C, D (|acc| = {acc:g} deg/s²)\n"
         "blends (shaded) centred on the via points: the path passes near, not through, them"

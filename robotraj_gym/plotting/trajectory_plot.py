@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
-import numpy as np
 from matplotlib.figure import Figure
 
 from ..planning import SERVO_PERIOD, Trajectory
 
-__all__ = ["plot_trajectory", "joint_colors", "shade_blends", "UNIT_LABELS"]
+__all__ = ["UNIT_LABELS", "joint_colors", "plot_trajectory", "shade_blends"]
 
 #: Axis labels per unit name, for position, velocity and acceleration.
 UNIT_LABELS = {
@@ -37,7 +36,7 @@ def shade_blends(ax, traj: Trajectory, joints: Sequence[int], colors: Sequence) 
     intervals = traj.facts.get("blend_intervals")
     if intervals is None:
         return False
-    for j, color in zip(joints, colors):
+    for j, color in zip(joints, colors, strict=False):
         for start, end in intervals[:, :, j]:
             if end > start:
                 ax.axvspan(start, end, color=color, alpha=0.12, lw=0)
@@ -86,16 +85,16 @@ def plot_trajectory(
     unknown = set(quantities) - set(_QUANTITIES)
     if unknown:
         raise ValueError(f"unknown quantities {sorted(unknown)}; choose from {_QUANTITIES}")
-    units = dict(zip(_QUANTITIES, UNIT_LABELS.get(unit, (unit, f"{unit}/s", f"{unit}/s²"))))
+    units = dict(zip(_QUANTITIES, UNIT_LABELS.get(unit, (unit, f"{unit}/s", f"{unit}/s²")), strict=False))
     samples = traj.sample(dt)
     data = {"position": samples.q, "velocity": samples.qd, "acceleration": samples.qdd}
     fig = fig or Figure(figsize=(7.0, 2.3 * len(quantities) + 0.6), layout="constrained")
     axes = fig.subplots(len(quantities), 1, sharex=True, squeeze=False)[:, 0]
     colors = joint_colors(len(joints))
-    for ax, quantity in zip(axes, quantities):
+    for ax, quantity in zip(axes, quantities, strict=False):
         values = data[quantity]
         # Acceleration is piecewise constant for LSPB; steps show its jumps honestly.
-        for j, label, color in zip(joints, labels, colors):
+        for j, label, color in zip(joints, labels, colors, strict=False):
             ax.plot(samples.t, values[:, j], color=color, label=label)
         if shade:
             shade_blends(ax, traj, joints, colors)

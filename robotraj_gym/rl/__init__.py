@@ -12,40 +12,53 @@ Tuned defaults live in ``hyperparams.json`` beside this file.
 
 from .baselines import BASELINES, baseline_policy
 from .config import ALGORITHMS, TrainConfig, default_hyperparams
-from .evaluate import Evaluation, run_episodes, summarise, held_out_seeds, wilson_interval
+from .evaluate import Evaluation, held_out_seeds, run_episodes, summarise, wilson_interval
 from .train import TrainResult, load_model, make_env_factory, model_policy, train
 
 __all__ = [
-    "train",
+    "ALGORITHMS",
+    "BASELINES",
+    "Evaluation",
     "TrainConfig",
     "TrainResult",
-    "ALGORITHMS",
-    "default_hyperparams",
-    "evaluate_model",
-    "evaluate_baseline",
-    "Evaluation",
-    "BASELINES",
     "baseline_policy",
+    "default_hyperparams",
+    "evaluate_baseline",
+    "evaluate_model",
+    "held_out_seeds",
+    "load_model",
+    "make_env_factory",
+    "model_policy",
     "run_episodes",
     "summarise",
-    "held_out_seeds",
+    "train",
     "wilson_interval",
-    "load_model",
-    "model_policy",
-    "make_env_factory",
 ]
 
 
-def evaluate_model(path, *, episodes: int = 100, seed: int = 0, env_id: str | None = None, env_kwargs: dict | None = None) -> Evaluation:
+def evaluate_model(
+    path, *, episodes: int = 100, seed: int = 0, env_id: str | None = None, env_kwargs: dict | None = None
+) -> Evaluation:
     """Evaluate a saved model on ``episodes`` held-out seeds (env and kwargs from its config; ``env_kwargs`` override them)."""
     model, config = load_model(path)
     env_id = env_id or (config.env_id if config else "RoboTraj/ViaPoint2R-v0")
     kwargs = {**(config.make_kwargs() if config else {}), **(env_kwargs or {})}  # given kwargs override the training's
     factory = make_env_factory(env_id, kwargs)
-    return summarise(f"learned ({config.algo if config else 'model'})", env_id, run_episodes(factory, model_policy(model), held_out_seeds(seed, episodes)))
+    return summarise(
+        f"learned ({config.algo if config else 'model'})",
+        env_id,
+        run_episodes(factory, model_policy(model), held_out_seeds(seed, episodes)),
+    )
 
 
-def evaluate_baseline(name: str, *, env_id: str = "RoboTraj/ViaPoint2R-v0", episodes: int = 100, seed: int = 0, env_kwargs: dict | None = None) -> Evaluation:
+def evaluate_baseline(
+    name: str,
+    *,
+    env_id: str = "RoboTraj/ViaPoint2R-v0",
+    episodes: int = 100,
+    seed: int = 0,
+    env_kwargs: dict | None = None,
+) -> Evaluation:
     """Evaluate one of :data:`BASELINES` on the same held-out seeds a model would get."""
     factory = make_env_factory(env_id, env_kwargs or {})
     policy = baseline_policy(name, seed=seed)

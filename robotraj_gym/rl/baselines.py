@@ -49,9 +49,11 @@ def heuristic_action(env) -> np.ndarray:
         return env.straight_action()
     k = env.n_vias
     straight = start + (np.arange(1, k + 1)[:, None] / (k + 1)) * (goal - start)
-    offsets = [np.zeros(2)] + list(task.detour_offsets(env.frame.half_range, env.frame.via_range))
+    offsets = [np.zeros(2), *list(task.detour_offsets(env.frame.half_range, env.frame.via_range))]
     vias = np.array([straight + offset for offset in offsets])
-    polylines = np.concatenate([np.broadcast_to(start, (len(vias), 1, 2)), vias, np.broadcast_to(goal, (len(vias), 1, 2))], axis=1)
+    polylines = np.concatenate(
+        [np.broadcast_to(start, (len(vias), 1, 2)), vias, np.broadcast_to(goal, (len(vias), 1, 2))], axis=1
+    )
     clearance = task.polyline_clearance(polylines, centers, radii)
     good = np.flatnonzero(clearance >= HEURISTIC_MARGIN)
     best = int(good[0]) if good.size else int(np.argmax(clearance))

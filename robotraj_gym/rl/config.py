@@ -9,7 +9,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ALGORITHMS", "TrainConfig", "default_hyperparams", "EVAL_SEED_BASE", "TEST_SEED_BASE"]
+__all__ = ["ALGORITHMS", "EVAL_SEED_BASE", "TEST_SEED_BASE", "TrainConfig", "default_hyperparams"]
 
 ALGORITHMS = ("ppo", "sac", "td3")
 
@@ -79,7 +79,7 @@ class TrainConfig:
         return data
 
     @classmethod
-    def load(cls, path: str | Path) -> "TrainConfig":
+    def load(cls, path: str | Path) -> TrainConfig:
         data = json.loads(Path(path).read_text())
         known = {f for f in cls.__dataclass_fields__}
         return cls(**{k: v for k, v in data.items() if k in known})

@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy import stats
 
 from .config import TEST_SEED_BASE
 
-__all__ = ["Episode", "Metric", "Evaluation", "run_episodes", "summarise", "held_out_seeds", "wilson_interval"]
+__all__ = ["Episode", "Evaluation", "Metric", "held_out_seeds", "run_episodes", "summarise", "wilson_interval"]
 
 #: A policy maps (observation, unwrapped env) to an action.
 Policy = Callable[[np.ndarray, object], np.ndarray]
@@ -107,7 +107,9 @@ def _rate(flags: Sequence[bool]) -> Metric:
     return Metric(k / n if n else float("nan"), low, high)
 
 
-def run_episodes(make_env: Callable[[], object], policy: Policy, seeds: Sequence[int], max_steps: int = 1000) -> list[Episode]:
+def run_episodes(
+    make_env: Callable[[], object], policy: Policy, seeds: Sequence[int], max_steps: int = 1000
+) -> list[Episode]:
     """Play one episode per seed; ``make_env`` builds one env that is reused."""
     env = make_env()
     episodes = []

@@ -19,7 +19,7 @@ from .. import envs as _envs  # noqa: F401 - registers the RoboTraj/... ids (als
 from .config import EVAL_SEED_BASE, TrainConfig
 from .evaluate import run_episodes, summarise
 
-__all__ = ["train", "TrainResult", "load_model", "model_policy", "make_env_factory"]
+__all__ = ["TrainResult", "load_model", "make_env_factory", "model_policy", "train"]
 
 
 def _algorithm(name: str):
@@ -144,7 +144,11 @@ def train(config: TrainConfig) -> TrainResult:
         model = _algorithm(config.algo)("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
         model.set_logger(configure(str(out / "sb3"), formats))
         progress = config.progress_bar and importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")
-        model.learn(total_timesteps=config.timesteps, callback=_curve_callback(config, rows, curve_csv), progress_bar=bool(progress))
+        model.learn(
+            total_timesteps=config.timesteps,
+            callback=_curve_callback(config, rows, curve_csv),
+            progress_bar=bool(progress),
+        )
     finally:
         venv.close()
         torch.set_num_threads(threads)

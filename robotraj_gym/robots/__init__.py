@@ -56,15 +56,15 @@ def __getattr__(name: str):
 
 
 __all__ = [
-    "Planar2R",
-    "load_arm",
-    "UrdfArm",
     "ARMS",
-    "pose",
-    "Robot",
-    "IKStep",
-    "WorkspaceError",
-    "IKError",
-    "POSITION_TOL",
     "ORIENTATION_TOL",
+    "POSITION_TOL",
+    "IKError",
+    "IKStep",
+    "Planar2R",
+    "Robot",
+    "UrdfArm",
+    "WorkspaceError",
+    "load_arm",
+    "pose",
 ]

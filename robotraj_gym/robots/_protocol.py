@@ -6,7 +6,7 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Robot", "IKStep"]
+__all__ = ["IKStep", "Robot"]
 
 
 class IKStep(NamedTuple):

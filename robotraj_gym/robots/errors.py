@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["WorkspaceError", "IKError"]
+__all__ = ["IKError", "WorkspaceError"]
 
 
 class WorkspaceError(ValueError):
@@ -33,7 +33,7 @@ class WorkspaceError(ValueError):
         self.target = None if target is None else np.array(target, dtype=float)
 
     @classmethod
-    def outside(cls, target, distance: float, inner: float, outer: float, what: str = "target") -> "WorkspaceError":
+    def outside(cls, target, distance: float, inner: float, outer: float, what: str = "target") -> WorkspaceError:
         """The standard message for a point outside ``inner <= r <= outer``."""
         side = f"inside the inner radius {inner:.6g}" if distance < inner else f"beyond the reach {outer:.6g}"
         coords = ", ".join(f"{x:.6g}" for x in np.ravel(target))

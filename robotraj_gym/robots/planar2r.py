@@ -50,7 +50,11 @@ def _as_q(q) -> np.ndarray:
 
 def _as_xy(xy, name: str = "xy") -> np.ndarray:
     return stack_of(
-        name, xy, 2, what="a planar position (x, y)", hint="the 2R arm's orientation is not free, so a pose is (x, y) only"
+        name,
+        xy,
+        2,
+        what="a planar position (x, y)",
+        hint="the 2R arm's orientation is not free, so a pose is (x, y) only",
     )
 
 
@@ -220,7 +224,7 @@ class Planar2R:
         return bool(out) if out.ndim == 0 else out
 
     def branch(self, q) -> str | None:
-        """"up" (sin q2 < 0), "down" (sin q2 > 0), or None on a singularity."""
+        """ "up" (sin q2 < 0), "down" (sin q2 > 0), or None on a singularity."""
         s2 = math.sin(float(_as_q(q)[1]))
         if abs(s2) <= _SINGULAR_SIN:
             return None
@@ -362,7 +366,9 @@ def _box_link(name: str, length: float, mass: float, color: str) -> str:
 _COLORS = {"blue": "0.2 0.4 0.8 1", "orange": "0.9 0.5 0.1 1", "grey": "0.5 0.5 0.5 1"}
 
 
-def _revolute(name: str, parent: str, child: str, x: float, lo: float, hi: float, effort: float, velocity: float) -> str:
+def _revolute(
+    name: str, parent: str, child: str, x: float, lo: float, hi: float, effort: float, velocity: float
+) -> str:
     if math.isinf(lo) and math.isinf(hi):
         kind, limit = "continuous", f'<limit effort="{effort:.9g}" velocity="{velocity:.9g}"/>'
     else:
@@ -387,7 +393,7 @@ def _urdf(arm: Planar2R) -> str:
   <link name="base_link">
     <inertial><mass value="1"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial>
     <visual><geometry><cylinder radius="{1.5 * LINK_WIDTH}" length="{LINK_WIDTH}"/></geometry>
-      <material name="grey"><color rgba="{_COLORS['grey']}"/></material></visual>
+      <material name="grey"><color rgba="{_COLORS["grey"]}"/></material></visual>
   </link>{_box_link("link1", arm.l1, m1, "blue")}{_box_link("link2", arm.l2, m2, "orange")}
   <link name="tool">
     <inertial><mass value="0.001"/><inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"/></inertial>

@@ -27,7 +27,7 @@ from ..validation import rigid_transform, stack_of
 from ._protocol import IKStep
 from .errors import IKError, WorkspaceError
 
-__all__ = ["load_arm", "UrdfArm", "ARMS", "ArmSpec", "pose", "POSITION_TOL", "ORIENTATION_TOL"]
+__all__ = ["ARMS", "ORIENTATION_TOL", "POSITION_TOL", "ArmSpec", "UrdfArm", "load_arm", "pose"]
 
 #: IK succeeds when the position error is below this (m) ...
 POSITION_TOL = 1e-6
@@ -70,7 +70,7 @@ ARMS = {
 }
 
 
-def load_arm(name: str) -> "UrdfArm":
+def load_arm(name: str) -> UrdfArm:
     """The arm ``name`` ("kuka_iiwa", "panda" or "xarm6") in its own PyBullet client."""
     if name not in ARMS:
         raise ValueError(f"unknown arm {name!r}; known arms: {', '.join(ARMS)}")
@@ -161,7 +161,7 @@ class UrdfArm:
                 pass
             self._client = None
 
-    def __enter__(self) -> "UrdfArm":
+    def __enter__(self) -> UrdfArm:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -170,7 +170,9 @@ class UrdfArm:
     def urdf(self, path=None) -> Path:
         """The URDF file of this arm (shipped with pybullet_data; ``path`` must be None)."""
         if path is not None:
-            raise ValueError(f"{self.name} uses the URDF shipped with pybullet_data ({self.urdf_path}); it is not rewritten")
+            raise ValueError(
+                f"{self.name} uses the URDF shipped with pybullet_data ({self.urdf_path}); it is not rewritten"
+            )
         return self.urdf_path
 
     # ----------------------------------------------------------- low level
@@ -182,7 +184,7 @@ class UrdfArm:
         if key == self._cache_key:
             return
         reset = self._client.resetJointState
-        for index, value in zip(self.joint_indices, q.tolist()):
+        for index, value in zip(self.joint_indices, q.tolist(), strict=True):
             reset(self._body, index, value, 0.0)
         self._cache_key = key
 
@@ -227,7 +229,7 @@ class UrdfArm:
         for k, qk in enumerate(flat):
             pos, rot = self._frame(qk, index)
             out[k] = _homogeneous(pos, rot)
-        return out.reshape(q.shape[:-1] + (4, 4))
+        return out.reshape((*q.shape[:-1], 4, 4))
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian (6 x n): rows vx, vy, vz, wx, wy, wz of the
@@ -235,7 +237,7 @@ class UrdfArm:
         q = self._check_q(q)
         if q.ndim != 1:
             stacked = np.stack([self.jacobian(qk) for qk in q.reshape(-1, self.n_joints)])
-            return stacked.reshape(q.shape[:-1] + (6, self.n_joints))
+            return stacked.reshape((*q.shape[:-1], 6, self.n_joints))
         return self._jacobian(q, self.ee_link_index)
 
     def manipulability(self, q) -> float:
@@ -403,4 +405,3 @@ def pose(position, rotation=None) -> np.ndarray:
     (identity when None): a convenience for building targets."""
     rot = Rotation.identity() if rotation is None else rotation
     return _homogeneous(np.asarray(position, dtype=float), rot)
-

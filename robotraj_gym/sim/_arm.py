@@ -18,7 +18,7 @@ from ..chapter import EXAMPLE_7_1_ARM
 from ..robots import ARMS, Planar2R, load_arm
 from ..validation import positive_per_joint
 
-__all__ = ["SimArm", "resolve_robot", "ROBOT_NAMES", "PLANAR_BASE_HEIGHT"]
+__all__ = ["PLANAR_BASE_HEIGHT", "ROBOT_NAMES", "SimArm", "resolve_robot"]
 
 #: Names :class:`~robotraj_gym.sim.Simulator` accepts for ``robot``.
 ROBOT_NAMES = ("planar2r", *ARMS)
@@ -75,8 +75,12 @@ class SimArm:
     def __init__(self, client, model, *, self_collision: bool, floor: int | None = None):
         self.client = client
         self.model = model
-        self.base_position = (0.0, 0.0, PLANAR_BASE_HEIGHT) if getattr(model, "task", "") == "planar" else (0.0, 0.0, 0.0)
-        flags = pybullet.URDF_USE_SELF_COLLISION | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT if self_collision else 0
+        self.base_position = (
+            (0.0, 0.0, PLANAR_BASE_HEIGHT) if getattr(model, "task", "") == "planar" else (0.0, 0.0, 0.0)
+        )
+        flags = (
+            pybullet.URDF_USE_SELF_COLLISION | pybullet.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT if self_collision else 0
+        )
         self.body = client.loadURDF(os.fspath(model.urdf()), self.base_position, useFixedBase=True, flags=flags)
         infos = [client.getJointInfo(self.body, j) for j in range(client.getNumJoints(self.body))]
         self._infos = infos
@@ -115,7 +119,7 @@ class SimArm:
         links = sorted(i for i in self.link_names if i >= 0)
         parent = {i: self._infos[i][16] for i in links}
         origins = {-1: np.asarray(c.getBasePositionAndOrientation(body)[0])}
-        for state, link in zip(c.getLinkStates(body, links), links) if links else ():
+        for state, link in zip(c.getLinkStates(body, links), links, strict=False) if links else ():
             origins[link] = np.asarray(state[4])
         reach = {}
         for link, origin in origins.items():
@@ -191,7 +195,12 @@ class SimArm:
             force = float(self._infos[index][10]) or 100.0
             self.client.resetJointState(self.body, index, position, 0.0)
             self.client.setJointMotorControl2(
-                self.body, index, pybullet.POSITION_CONTROL, targetPosition=position, force=force, positionGain=_HOLD_GAIN
+                self.body,
+                index,
+                pybullet.POSITION_CONTROL,
+                targetPosition=position,
+                force=force,
+                positionGain=_HOLD_GAIN,
             )
 
     def _movable_path_length(self, a: int, b: int) -> int:
@@ -240,7 +249,7 @@ class SimArm:
         set again, so it is installed here once per run.
         """
         states = self.client.getJointStates(self.body, self.joints)
-        for index, state, force, speed in zip(self.joints, states, self.effort, self.max_velocity):
+        for index, state, force, speed in zip(self.joints, states, self.effort, self.max_velocity, strict=True):
             self.client.setJointMotorControl2(
                 self.body, index, pybullet.POSITION_CONTROL, targetPosition=state[0], force=force, maxVelocity=speed
             )
@@ -248,7 +257,7 @@ class SimArm:
     # ---------------------------------------------------------------- state
     def go_to(self, q) -> None:
         """Put the joints at ``q`` at rest (zero velocity, explicitly)."""
-        for index, value in zip(self.joints, np.asarray(q, dtype=float).tolist()):
+        for index, value in zip(self.joints, np.asarray(q, dtype=float).tolist(), strict=True):
             self.client.resetJointState(self.body, index, value, 0.0)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -272,7 +281,7 @@ class SimArm:
         """``q`` of the controlled joints, extended to every movable joint (held joints at their position)."""
         if not self.held:
             return q
-        full = {index: value for index, value in zip(self.joints, q)}
+        full = {index: value for index, value in zip(self.joints, q, strict=True)}
         full.update(self.held)
         return [full[info[0]] for info in self._infos if info[2] != pybullet.JOINT_FIXED]
 

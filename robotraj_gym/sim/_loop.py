@@ -20,7 +20,7 @@ import pybullet
 
 from ..planning import Samples
 
-__all__ = ["ServoRun", "CONTROL_MODES"]
+__all__ = ["CONTROL_MODES", "ServoRun"]
 
 CONTROL_MODES = ("position", "computed_torque")
 
@@ -82,7 +82,11 @@ class ServoRun:
     def _watch(self):
         """What the loop needs to read contacts and schedule clearance (None without a monitor)."""
         m = self.monitor
-        return None if m is None else (pybullet.getContactPoints, m.touched, m.measure_clearance, m.next_tick, m.next_contact)
+        return (
+            None
+            if m is None
+            else (pybullet.getContactPoints, m.touched, m.measure_clearance, m.next_tick, m.next_contact)
+        )
 
     def _position_ticks(self, start: int, stop: int) -> None:
         body, joints, cid = self.arm.body, self.arm.joints, self.cid
@@ -148,12 +152,15 @@ class ServoRun:
             last = states[k - 1]
             pos = [s[0] for s in last]
             vel = [s[1] for s in last]
-            ref = [a + kd * (vd - v) + kp * (qq - p) for a, vd, v, qq, p in zip(qdd[k], qd[k - 1], vel, q[k - 1], pos)]
+            ref = [
+                a + kd * (vd - v) + kp * (qq - p)
+                for a, vd, v, qq, p in zip(qdd[k], qd[k - 1], vel, q[k - 1], pos, strict=True)
+            ]
             full_v, full_a = list(zeros), list(zeros)
-            for slot, v, a in zip(slots, vel, ref):
+            for slot, v, a in zip(slots, vel, ref, strict=True):
                 full_v[slot], full_a[slot] = v, a
             tau = dynamics(body, arm.all_dof_positions(pos), full_v, full_a, physicsClientId=cid)
-            tau = [min(max(tau[slot], -e), e) for slot, e in zip(slots, effort)]
+            tau = [min(max(tau[slot], -e), e) for slot, e in zip(slots, effort, strict=True)]
             for _ in range(self.substeps):
                 set_motors(body, joints, pybullet.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
                 step(cid)

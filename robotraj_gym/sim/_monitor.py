@@ -34,12 +34,11 @@ from __future__ import annotations
 from types import MappingProxyType
 
 import numpy as np
-
 import pybullet
 
 from .log import Contact
 
-__all__ = ["ContactMonitor", "CLEARANCE_RANGE", "NEAR_CLEARANCE", "CLEARANCE_EVERY", "travel_bound"]
+__all__ = ["CLEARANCE_EVERY", "CLEARANCE_RANGE", "NEAR_CLEARANCE", "ContactMonitor", "travel_bound"]
 
 #: Obstacles farther than this (m) report an infinite clearance.
 CLEARANCE_RANGE = 5.0
@@ -76,7 +75,17 @@ class ContactMonitor:
     much as the query); :meth:`contacts` and :meth:`clearance` sum up.
     """
 
-    def __init__(self, client_id: int, arm, obstacles, plane: int, *, travel: np.ndarray, only_obstacles: bool = False, clearance: bool = True):
+    def __init__(
+        self,
+        client_id: int,
+        arm,
+        obstacles,
+        plane: int,
+        *,
+        travel: np.ndarray,
+        only_obstacles: bool = False,
+        clearance: bool = True,
+    ):
         self._cid = client_id
         self._arm = arm
         self._obstacles = tuple(obstacles)

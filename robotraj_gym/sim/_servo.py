@@ -59,7 +59,7 @@ import numpy as np
 
 from ..planning import Samples
 
-__all__ = ["motor_commands", "torque_setpoints", "commands_for"]
+__all__ = ["commands_for", "motor_commands", "torque_setpoints"]
 
 
 def _hermite(q0, v0, q1, v1, dt: float, s: float) -> tuple[np.ndarray, np.ndarray]:

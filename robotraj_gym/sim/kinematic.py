@@ -41,7 +41,7 @@ import pybullet
 from .log import ExecutionLog
 from .setpoints import setpoints
 
-__all__ = ["KinematicRun", "execute_kinematic", "KINEMATIC_CONTROL"]
+__all__ = ["KINEMATIC_CONTROL", "KinematicRun", "execute_kinematic"]
 
 #: The ``control`` label of a kinematic run in its :class:`ExecutionLog`.
 KINEMATIC_CONTROL = "kinematic"
@@ -77,7 +77,11 @@ class KinematicRun:
         if stop <= self.done:
             return
         body, joints, cid = self.arm.body, self.arm.joints, self.cid
-        reset, detect, contacts = pybullet.resetJointStatesMultiDof, pybullet.performCollisionDetection, pybullet.getContactPoints
+        reset, detect, contacts = (
+            pybullet.resetJointStatesMultiDof,
+            pybullet.performCollisionDetection,
+            pybullet.getContactPoints,
+        )
         monitor = self.monitor
         next_clearance = 0 if monitor is None else monitor.next_tick
         next_contact = 0 if monitor is None else monitor.next_contact
@@ -108,7 +112,7 @@ class KinematicRun:
         qdd = self.samples.qdd
         for k in range(start, stop):
             vel, acc = [0.0] * n_dof, [0.0] * n_dof
-            for slot, v, a in zip(slots, self._qd[k], qdd[k].tolist()):
+            for slot, v, a in zip(slots, self._qd[k], qdd[k].tolist(), strict=True):
                 vel[slot], acc[slot] = v, a
             tau = dynamics(arm.body, arm.all_dof_positions(self._q[k]), vel, acc, physicsClientId=cid)
             self._tau[k] = [tau[slot] for slot in slots]

@@ -11,13 +11,14 @@ instant ``t[k]``.
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["ExecutionLog", "Contact", "LimitViolation", "limit_violations"]
+__all__ = ["Contact", "ExecutionLog", "LimitViolation", "limit_violations"]
 
 #: A measured position counts as beyond a joint limit only past this (rad):
 #: PyBullet's limits are constraints that give way by solver tolerance.
@@ -148,7 +149,18 @@ class ExecutionLog:
         self._freeze_arrays()
 
     def _freeze_arrays(self) -> None:
-        arrays = ("t", "q_des", "qd_des", "qdd_des", "q", "qd", "torque", "effort_limits", "joint_limits", "velocity_limits")
+        arrays = (
+            "t",
+            "q_des",
+            "qd_des",
+            "qdd_des",
+            "q",
+            "qd",
+            "torque",
+            "effort_limits",
+            "joint_limits",
+            "velocity_limits",
+        )
         for name in arrays:
             getattr(self, name).setflags(write=False)
 
@@ -240,7 +252,7 @@ class ExecutionLog:
         return min(times) if times else None
 
     # ---------------------------------------------------------------- misc
-    def same_motion(self, other: "ExecutionLog") -> bool:
+    def same_motion(self, other: ExecutionLog) -> bool:
         """True when both runs are bit-identical (every array, contact and clearance; not the wall time)."""
         arrays = ("t", "q_des", "qd_des", "qdd_des", "q", "qd", "torque")
         return (
@@ -256,8 +268,10 @@ class ExecutionLog:
         lines = [
             f"{self.robot}, {self.control} control: {self.ticks} ticks of {self.servo_dt * 1e3:g} ms "
             f"({self.duration:.3f} s simulated in {self.wall_time * 1e3:.1f} ms, {self.realtime_factor:.0f}x real time)",
-            "tracking error RMS (deg): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(self.joint_names, deg(self.rms_error))),
-            "tracking error max (deg): " + ", ".join(f"{n} {v:.4f}" for n, v in zip(self.joint_names, deg(self.max_error))),
+            "tracking error RMS (deg): "
+            + ", ".join(f"{n} {v:.4f}" for n, v in zip(self.joint_names, deg(self.rms_error), strict=True)),
+            "tracking error max (deg): "
+            + ", ".join(f"{n} {v:.4f}" for n, v in zip(self.joint_names, deg(self.max_error), strict=True)),
         ]
         for c in self.contacts:
             pair = f"{c.link} / {c.other_link}" if c.other_link else f"{c.link} / body {c.body}"

@@ -27,7 +27,7 @@ import pybullet
 
 from ..validation import in_range
 
-__all__ = ["Camera", "default_camera", "render", "record", "record_frames", "write_frames", "RENDERERS"]
+__all__ = ["RENDERERS", "Camera", "default_camera", "record", "record_frames", "render", "write_frames"]
 
 RENDERERS = ("tiny", "egl")
 
@@ -49,7 +49,9 @@ class Camera:
 
     def matrices(self, width: int, height: int) -> tuple[tuple, tuple]:
         """PyBullet's (view, projection) matrices for an image of this size."""
-        view = pybullet.computeViewMatrixFromYawPitchRoll(list(self.target), self.distance, self.yaw, self.pitch, 0.0, 2)
+        view = pybullet.computeViewMatrixFromYawPitchRoll(
+            list(self.target), self.distance, self.yaw, self.pitch, 0.0, 2
+        )
         projection = pybullet.computeProjectionMatrixFOV(self.fov, width / height, self.near, self.far)
         return view, projection
 

@@ -29,7 +29,7 @@ import numpy as np
 from ..planning import Samples, Trajectory
 from ..validation import positive
 
-__all__ = ["setpoints", "check_servo_period"]
+__all__ = ["check_servo_period", "setpoints"]
 
 # Relative tolerance for "on the servo grid".
 _GRID_RTOL = 1e-9

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import itertools
 import os
 import sys
 import time
@@ -25,7 +26,7 @@ from .render import record as _record
 from .render import render as _render
 from .setpoints import check_servo_period, setpoints
 
-__all__ = ["Simulator", "GuiUnavailableError", "MODES", "check_gui", "Prepared"]
+__all__ = ["MODES", "GuiUnavailableError", "Prepared", "Simulator", "check_gui"]
 
 MODES = ("direct", "gui")
 
@@ -242,7 +243,7 @@ class Simulator:
             self._changing = False
             old, self._state = self._state, c.saveState()
             c.removeState(old)
-            for index, s in zip(self.arm.joints, states):
+            for index, s in zip(self.arm.joints, states, strict=True):
                 c.resetJointState(self.arm.body, index, s[0], s[1])
 
     def _add_static(self, kind: str, shape_args: dict, position, orientation, color) -> int:
@@ -268,7 +269,9 @@ class Simulator:
     def add_box(self, position, half_extents, *, orientation=None, color=None) -> int:
         """A fixed box obstacle (half sizes in m, ``orientation`` a quaternion x, y, z, w); returns its id."""
         half = vector("half_extents", half_extents, 3, positive=True).tolist()
-        return self._add_static("box", {"shapeType": pybullet.GEOM_BOX, "halfExtents": half}, position, orientation, color)
+        return self._add_static(
+            "box", {"shapeType": pybullet.GEOM_BOX, "halfExtents": half}, position, orientation, color
+        )
 
     def move_obstacle(self, obstacle: int, position, orientation=None) -> None:
         """Move an obstacle (cheaper than removing and adding one: PyBullet never frees removed shapes)."""
@@ -312,7 +315,9 @@ class Simulator:
         return self.arm.tool_position()
 
     # --------------------------------------------------------------- execute
-    def execute(self, program, *, control: str | None = None, reset: bool = True, clearance: bool = True) -> ExecutionLog:
+    def execute(
+        self, program, *, control: str | None = None, reset: bool = True, clearance: bool = True
+    ) -> ExecutionLog:
         """Run ``program`` through the servo loop of chapter section 7.5.
 
         ``program`` is a :class:`~robotraj_gym.planning.Trajectory`, a list
@@ -346,14 +351,14 @@ class Simulator:
         self._advance(run, prepared.samples.t)
         return self.finish(run, started)
 
-    def prepare(self, program, *, control: str | None = None) -> "Prepared":
+    def prepare(self, program, *, control: str | None = None) -> Prepared:
         """Setpoints and motor commands of ``program``: every check happens here, nothing changes."""
         control = choice("control", self.control if control is None else control, CONTROL_MODES)
         samples = setpoints(program, self.servo_dt, self.n_joints)
         commands = commands_for(control, samples, self.servo_dt, self.physics_substeps, self.gains)
         return Prepared(samples, commands, control)
 
-    def start(self, prepared: "Prepared", *, clearance: bool = True) -> ServoRun:
+    def start(self, prepared: Prepared, *, clearance: bool = True) -> ServoRun:
         """A run of a prepared program from the current state, not yet advanced (for :func:`record`)."""
         monitor = self.contact_monitor(prepared.samples, clearance=clearance) if self._contact_possible() else None
         return ServoRun(
@@ -372,7 +377,13 @@ class Simulator:
         travel = travel_bound(samples.qd, self.arm.lever_arms, self.servo_dt)
         only_obstacles = not (self.arm.can_touch_floor or (self.self_collision and self.arm.can_self_collide))
         return ContactMonitor(
-            self._cid, self.arm, self._obstacles, self.plane, travel=travel, only_obstacles=only_obstacles, clearance=clearance
+            self._cid,
+            self.arm,
+            self._obstacles,
+            self.plane,
+            travel=travel,
+            only_obstacles=only_obstacles,
+            clearance=clearance,
         )
 
     def _contact_possible(self) -> bool:
@@ -428,7 +439,7 @@ class Simulator:
         c = self.client
         c.removeAllUserDebugItems()
         points = self.arm.tool_path(q[:: max(1, len(q) // 200)])
-        for a, b in zip(points[:-1], points[1:]):
+        for a, b in itertools.pairwise(points):
             c.addUserDebugLine(a.tolist(), b.tolist(), [0.1, 0.7, 0.2], 2.0)
 
     # ------------------------------------------------------------- rendering
@@ -456,7 +467,7 @@ class Simulator:
         if getattr(self, "_owns_robot", False) and callable(close_model):
             close_model()
 
-    def __enter__(self) -> "Simulator":
+    def __enter__(self) -> Simulator:
         return self
 
     def __exit__(self, *exc) -> None:
