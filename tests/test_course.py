@@ -46,6 +46,7 @@ def test_every_graded_notebook_has_a_partial_fixture():
         assert 0 < expected[name]["partial"] < expected[name]["full"], name
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", graded_names())
 def test_solution_full_released_zero_partial_partial(name, tmp_path):
     expected = expected_points()[name]
@@ -74,6 +75,7 @@ def ungraded_names() -> list[str]:
     return [p.stem for p in sorted(SOLUTIONS.glob("*.ipynb")) if not load_assignment(p, allow_empty=True).questions]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ungraded_names())
 def test_ungraded_notebook_runs_headless(name, tmp_path):
     """Demos are not graded, but they must run top to bottom like every other notebook."""
