@@ -23,6 +23,8 @@ from robotraj_gym.grading import Limits, grade, load_assignment
 from robotraj_gym.grading.authoring import BEGIN, END, cell_meta
 from robotraj_gym.grading.releaser import release, release_bytes
 
+pytestmark = pytest.mark.slow  # grades batches of notebooks in kernels
+
 FIXTURES = Path(__file__).parent / "fixtures" / "grading"
 SOLUTION = FIXTURES / "solutions" / "lspb_basics.ipynb"
 RELEASED = FIXTURES / "assignments" / "lspb_basics.ipynb"

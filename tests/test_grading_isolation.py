@@ -56,7 +56,10 @@ def _load(name: str, path: Path):
 
 hostile = _load("hostile_fixtures", FIXTURES / "hostile.py")
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the grader's sandbox is Linux-only")
+pytestmark = [
+    pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the grader's sandbox is Linux-only"),
+    pytest.mark.slow,  # every test starts sandboxed kernels
+]
 needs_bwrap = pytest.mark.skipif(
     shutil.which("bwrap") is None and not os.environ.get("CI"),
     reason="bubblewrap (bwrap) is not installed (in CI it is, and these tests run)",

@@ -14,7 +14,6 @@ napoleon_numpy_docstring = True
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
-autodoc_class_signature = "separated"
 default_role = "code"  # `x` in a docstring is code, not a cross-reference to guess
 exclude_patterns = ["_build"]
 html_theme = "alabaster"

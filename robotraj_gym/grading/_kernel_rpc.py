@@ -68,6 +68,9 @@ in earlier cells, and hand-edited copies of the reference (a different
 fingerprint: that is transcription, left to the static scan and to people).
 """
 
+# Annotations stay unevaluated strings: nothing here looks up a type at run time.
+from __future__ import annotations
+
 # Bound now, while builtins are still the real ones.
 type = type
 isinstance = isinstance
@@ -95,6 +98,29 @@ KeyboardInterrupt = KeyboardInterrupt
 from _json import encode_basestring_ascii as _quote  # noqa: E402  (C function, not json.dumps)
 
 import numpy as _np  # noqa: E402
+
+# For the type checker only: typing is not imported in the kernel.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from types import CodeType
+    from typing import Protocol, TypedDict
+
+    class _StdStreams(Protocol):
+        """The part of the ``sys`` module that :func:`answer` swaps."""
+
+        stdout: object
+        stderr: object
+
+    class _WatchState(TypedDict):
+        """The watcher's mutable state (see ``_arm``)."""
+
+        watching: bool
+        agent_sets: int
+        hit: str | None
+        tamper: str | None
+        evidence: str | None
+
 
 _ndarray = _np.ndarray
 _generic = _np.generic
@@ -319,7 +345,7 @@ class _Discard:
 
 
 _DISCARD = _Discard()
-_sys_module = __import__("sys")
+_sys_module: _StdStreams = __import__("sys")
 
 
 def answer(namespace, request):
@@ -346,8 +372,9 @@ def _answer(namespace, request):
         return '{"ok":false,"error":' + _quote(_describe(exc)) + "}"
 
 
-_user_ns = None
-_publish = None
+# Bound by install(), before any request is served.
+_user_ns: dict[str, object] | None = None
+_publish: Callable[..., object] | None = None
 
 _audit = __import__("sys").audit
 _MIN_CODE_BYTES = 60
@@ -467,7 +494,7 @@ def _arm(config, publish):
     current_frames, getframe = _sys._current_frames, _sys._getframe
     get_ident, start_new_thread = _thread.get_ident, _thread.start_new_thread
     realpath, sep = _osp.realpath, _osp.sep
-    bootstrap_code = _threading.Thread._bootstrap_inner.__code__
+    bootstrap_code = _threading.Thread._bootstrap_inner.__code__  # type: ignore[attr-defined]  # CPython-private, not in typeshed
     start_code = _threading.Thread.start.__code__
     coroutine_code = _types.coroutine.__code__
     importer = _sys.modules.get("_frozen_importlib_external")
@@ -478,17 +505,18 @@ def _arm(config, publish):
     baseline = frozenset(current_frames())  # the kernel's own threads
     del _gc
 
+    always: tuple[str, ...] | frozenset[str]  # a tuple to build while_watching from, then a frozenset
     always = ("code.__new__", "marshal.loads", "marshal.load", "gc.get_objects", "gc.get_referrers", "gc.get_referents")
     while_watching = frozenset(always + ("sys.setprofile", "sys.settrace", "sys._current_frames"))
     always = frozenset(always)
 
     # All mutable state of the watcher; reachable only through the hook and profile closures.
-    state = {"watching": False, "agent_sets": 0, "hit": None, "tamper": None, "evidence": None}
-    path_verdicts = {}
-    code_verdicts = {}  # id(code) -> (code, reason or "")
+    state: _WatchState = {"watching": False, "agent_sets": 0, "hit": None, "tamper": None, "evidence": None}
+    path_verdicts: dict[str, tuple[str, bool]] = {}
+    code_verdicts: dict[int, tuple[CodeType, str]] = {}  # id(code) -> (code, reason or "")
     watched_threads = set()
     touched_threads = set()
-    modules_now = [()]
+    modules_now: list[tuple[str, ...]] = [()]
 
     def describe_code(code, module):
         return "called " + module + " code (" + str(code.co_name) + " in " + str(code.co_filename) + ")"
@@ -668,7 +696,7 @@ def _arm(config, publish):
     # Every thread that threading starts from now on (the notebook's, the kernel's) runs the
     # profile from birth; it only judges code while a watched request is being answered.
     thread_setprofile(profile)
-    hook.__cantrace__ = True  # CPython turns profiling off inside audit hooks unless asked; the answer runs in here
+    hook.__cantrace__ = True  # type: ignore[attr-defined]  # a flag CPython reads: it turns profiling off inside audit hooks unless asked; the answer runs in here
     _sys.addaudithook(hook)
     globals()["serve"] = _serve_audited
 
@@ -679,4 +707,4 @@ def _serve_audited(nonce, request):
 
 def serve(nonce, request):
     body = answer(_user_ns, request)
-    _publish(data={"text/x-robotraj-reply-" + nonce: body}, metadata={})
+    _publish(data={"text/x-robotraj-reply-" + nonce: body}, metadata={})  # type: ignore[misc]  # None only until install(), which runs before any request

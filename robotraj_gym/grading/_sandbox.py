@@ -40,7 +40,7 @@ import sys
 try:
     import resource
 except ImportError:  # Windows: no resource limits, the kernel starts unrestricted
-    resource = None
+    resource = None  # type: ignore[assignment]  # the usual optional-import idiom: None where it is missing
 
 ENV_VAR = "ROBOTRAJ_SANDBOX"
 
@@ -67,7 +67,7 @@ _PR_SET_SECCOMP = 22
 _SECCOMP_MODE_FILTER = 2
 
 _LINUX = sys.platform.startswith("linux")
-_libc = ctypes.CDLL(None, use_errno=True) if _LINUX else None
+_libc: ctypes.CDLL = ctypes.CDLL(None, use_errno=True) if _LINUX else None  # type: ignore[assignment]  # None off Linux, where main() calls nothing that uses it
 if _LINUX:
     _libc.syscall.restype = ctypes.c_long
     _libc.prctl.restype = ctypes.c_int

@@ -203,10 +203,12 @@ def _run_workers(tasks: list[tuple], jobs: int):
                         stdout=subprocess.PIPE,
                         text=True,
                     )
+                stdin, stdout = worker.stdin, worker.stdout
+                assert stdin is not None and stdout is not None  # started with both as pipes
                 try:
-                    worker.stdin.write(json.dumps(task) + "\n")
-                    worker.stdin.flush()
-                    line = worker.stdout.readline()
+                    stdin.write(json.dumps(task) + "\n")
+                    stdin.flush()
+                    line = stdout.readline()
                     done.put(json.loads(line) if line else _failed(task, "the grading worker exited"))
                 except (OSError, ValueError) as exc:
                     done.put(_failed(task, f"the grading worker failed: {exc}"))
@@ -214,6 +216,7 @@ def _run_workers(tasks: list[tuple], jobs: int):
                     worker = None
         finally:
             if worker is not None:
+                assert worker.stdin is not None  # started as a pipe
                 worker.stdin.close()
                 try:
                     worker.wait(timeout=60)

@@ -41,6 +41,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,7 +221,7 @@ def bwrap_command(
     disk_bytes: int,
     env: dict[str, str],
     uid: int | None,
-    extra_ro: list[tuple[str, str]] = (),
+    extra_ro: Sequence[tuple[str, str]] = (),
     view: FileView | None = None,
 ) -> BwrapLaunch:
     """The bwrap argv that runs ``kernel_argv`` with exactly the allow-list of this module.

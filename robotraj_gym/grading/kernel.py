@@ -37,12 +37,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 from queue import Empty
-from typing import Any
+from typing import Any, BinaryIO
 
 import nbformat
 import zmq
 import zmq.asyncio
-from jupyter_client import AsyncKernelManager
+from jupyter_client import AsyncKernelClient, AsyncKernelManager
 from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
 from nbclient.exceptions import DeadKernelError
@@ -131,7 +131,7 @@ class _Client(NotebookClient):
         self.messages_left = messages
         self.ignored_messages = 0
         self.used_chars: dict[int, int] = {}
-        self.last_reply: dict | None = None
+        self.last_reply: dict[str, Any] | None = None
 
     def process_message(self, msg, cell, cell_index):
         kind = msg.get("msg_type")
@@ -251,7 +251,7 @@ class SandboxKernel:
             (self.work / self.submission_name).write_bytes(self.submission_bytes)
         self.private = [str(Path(p).resolve()) for p in private] + [str(self.run_root.resolve())]
         self.km: AsyncKernelManager | None = None
-        self.kc = None
+        self.kc: AsyncKernelClient | None = None
         self.client: _Client | None = None
         self.context: zmq.asyncio.Context | None = None
         self.history: list[str] = []  # sources of the cells that ran to the end, for replay
@@ -261,8 +261,30 @@ class SandboxKernel:
         self.isolation_report: dict = {}
         self.dropped_messages = {"oversize": 0, "over_count": 0}
         self._monitors: list = []
-        self._log = None
+        self._log: BinaryIO | None = None
         self.channels: Path | None = None
+
+    # The kernel's parts, which start() makes and stop()/close() drop. Asking for one outside that
+    # span is a bug of the grader's, not something a notebook can cause.
+    def _running_km(self) -> AsyncKernelManager:
+        if self.km is None:
+            raise RuntimeError("the kernel is not running")
+        return self.km
+
+    def _running_kc(self) -> AsyncKernelClient:
+        if self.kc is None:
+            raise RuntimeError("the kernel's channels are not open")
+        return self.kc
+
+    def _running_client(self) -> _Client:
+        if self.client is None:
+            raise RuntimeError("the kernel was never started")
+        return self.client
+
+    def _channel_dir(self) -> Path:
+        if self.channels is None:
+            raise RuntimeError("the kernel has no channel folder")
+        return self.channels
 
     # --- lifecycle ---------------------------------------------------------------------
     def _inner_config(self, report: Path) -> dict:
@@ -330,12 +352,13 @@ class SandboxKernel:
         os.chmod(self.channels, 0o700)
 
     def _kernel_manager(self, spec_root: Path) -> AsyncKernelManager:
+        channels = self._channel_dir()
         ipc = sys.platform != "win32"
-        settings = {"transport": "ipc", "ip": str(self.channels / "s")} if ipc else {}
+        settings = {"transport": "ipc", "ip": str(channels / "s")} if ipc else {}
         km = AsyncKernelManager(
             kernel_name=_SPEC_NAME,
             kernel_spec_manager=KernelSpecManager(kernel_dirs=[str(spec_root)]),
-            connection_file=str(self.channels / "connection.json"),
+            connection_file=str(channels / "connection.json"),
             context=self.context,
             **settings,
         )
@@ -354,7 +377,7 @@ class SandboxKernel:
 
     async def _launch(self) -> None:
         spec_root = self.base / "spec"
-        report_file = self.channels / "sandbox.json"
+        report_file = self._channel_dir() / "sandbox.json"
         if not self.bubblewrap:
             _write_kernel_spec(spec_root, [sys.executable, str(_SANDBOX_SCRIPT), "-f", "{connection_file}"], "signal")
             self.km = self._kernel_manager(spec_root)
@@ -412,7 +435,8 @@ class SandboxKernel:
         lost (with what arrived while reconnecting), the channel is not.
         """
         self._monitors = []
-        for channel in (self.kc.iopub_channel, self.kc.shell_channel):
+        kc = self._running_kc()
+        for channel in (kc.iopub_channel, kc.shell_channel):
             try:
                 monitor = channel.socket.get_monitor_socket(zmq.EVENT_DISCONNECTED)
             except (zmq.ZMQError, AttributeError):
@@ -455,19 +479,19 @@ class SandboxKernel:
         self._new_channels()
         try:
             await self._launch()
-            self.kc = self.km.client(context=self.context)
-            self.kc.start_channels()
-            await self.kc.wait_for_ready(timeout=self.limits.startup_timeout)
+            self.kc = kc = self._running_km().client(context=self.context)
+            kc.start_channels()
+            await kc.wait_for_ready(timeout=self.limits.startup_timeout)
         except Exception as exc:
             raise StudentError(f"the kernel did not start ({type(exc).__name__}: {exc}); see the kernel log") from None
         self._watch_for_drops()
-        report = (self.channels if self.bubblewrap else self.home) / "sandbox.json"
+        report = (self._channel_dir() if self.bubblewrap else self.home) / "sandbox.json"
         try:
             self.sandbox_report = json.loads(report.read_text()[:100_000])
         except (OSError, ValueError):
             self.sandbox_report = {}
         self.isolation_report["inner"] = self.sandbox_report
-        self.client = _Client(
+        self.client = client = _Client(
             nbformat.v4.new_notebook(),
             self.km,
             self.limits.cell_output_chars,
@@ -481,12 +505,12 @@ class SandboxKernel:
             shell_timeout_interval=1,
             record_timing=False,
         )
-        self.client.kc = self.kc
-        self.client.on_cell_executed = self._remember_reply
+        client.kc = kc
+        client.on_cell_executed = self._remember_reply
         await self._bootstrap()
 
     def _remember_reply(self, cell=None, cell_index=None, execute_reply=None, **_):
-        self.client.last_reply = execute_reply
+        self._running_client().last_reply = execute_reply
 
     async def _bootstrap(self) -> None:
         code = (
@@ -497,7 +521,7 @@ class SandboxKernel:
             "__s.modules['_robotraj_rpc'] = __m\n"
             "del __s, __t, __m\n"
         )
-        msg_id = self.kc.execute(code, silent=True, store_history=False, allow_stdin=False)
+        msg_id = self._running_kc().execute(code, silent=True, store_history=False, allow_stdin=False)
         reply = await self._shell_reply(msg_id, self.limits.startup_timeout)
         if reply is None or reply["content"].get("status") != "ok":
             raise StudentError("the grader's agent could not be installed in the kernel")
@@ -518,8 +542,9 @@ class SandboxKernel:
             self.km = None
 
     def _drop_channels(self) -> None:
-        if getattr(self, "channels", None) is not None:
-            shutil.rmtree(self.channels, ignore_errors=True)
+        channels = getattr(self, "channels", None)
+        if channels is not None:
+            shutil.rmtree(channels, ignore_errors=True)
             self.channels = None
 
     async def close(self) -> None:
@@ -565,13 +590,14 @@ class SandboxKernel:
         remaining = deadline - time.monotonic()
         if remaining <= 0:
             return CellOutcome(index, "skipped", "the notebook's time limit was reached before this cell")
-        self.client.nb = nb
-        self.client.timeout = max(1, math.ceil(min(self.limits.cell_timeout, remaining)))
-        self.client.last_reply = None
-        self.client.used_chars.pop(index, None)
+        client = self._running_client()
+        client.nb = nb
+        client.timeout = max(1, math.ceil(min(self.limits.cell_timeout, remaining)))
+        client.last_reply = None
+        client.used_chars.pop(index, None)
         drops_before = self.dropped_messages["oversize"]
         try:
-            await self.client.async_execute_cell(cell, index, store_history=True)
+            await client.async_execute_cell(cell, index, store_history=True)
             if self.dropped_messages["oversize"] > drops_before:
                 note = f"\n[grader: a message over {self.limits.iopub_message_bytes:,} bytes was dropped]\n"
                 cell.outputs.append(nbformat.v4.new_output("stream", name="stderr", text=note))
@@ -589,9 +615,10 @@ class SandboxKernel:
                 "crashed",
                 f"the kernel stopped responding or sent unreadable messages ({type(exc).__name__}); it was restarted",
             )
-        content = (self.client.last_reply or {}).get("content", {})
+        reply: dict[str, Any] | None = client.last_reply  # set by _remember_reply while the cell ran
+        content = (reply or {}).get("content", {})
         if content.get("ename") == _TIMEOUT_ENAME:
-            limit = f"{self.client.timeout} s"
+            limit = f"{client.timeout} s"
             if not await self._responsive():
                 await self._restart("a cell ignored the interrupt", deadline)
                 return CellOutcome(
@@ -606,7 +633,7 @@ class SandboxKernel:
     async def _responsive(self, wait: float = 3.0) -> bool:
         """After an interrupt: does the kernel answer a trivial request in time?"""
         try:
-            msg_id = self.kc.execute("", silent=True, store_history=False)
+            msg_id = self._running_kc().execute("", silent=True, store_history=False)
             return await self._shell_reply(msg_id, wait) is not None
         except Exception:
             return False
@@ -618,9 +645,9 @@ class SandboxKernel:
             if remaining <= 0:
                 return None
             try:
-                msg = await self.kc.get_shell_msg(timeout=min(remaining, 0.5))
+                msg = await self._running_kc().get_shell_msg(timeout=min(remaining, 0.5))
             except Empty:
-                if not await self.km.is_alive():
+                if not await self._running_km().is_alive():
                     return None
                 continue
             except Exception:
@@ -638,7 +665,7 @@ class SandboxKernel:
             raise StudentError("the notebook's time limit was reached")
         nonce = secrets.token_hex(16)
         mimetype = wire.reply_mimetype(nonce)
-        msg_id = self.kc.execute(
+        msg_id = self._running_kc().execute(
             wire.request_code(nonce, request), silent=False, store_history=False, allow_stdin=False
         )
         limit = time.monotonic() + timeout
@@ -649,9 +676,9 @@ class SandboxKernel:
                 await self._stop_request(msg_id, deadline)
                 raise StudentError(f"no answer within the time limit of {timeout:.3g} s")
             try:
-                msg = await self.kc.get_iopub_msg(timeout=min(remaining, 0.5))
+                msg = await self._running_kc().get_iopub_msg(timeout=min(remaining, 0.5))
             except Empty:
-                if not await self.km.is_alive():
+                if not await self._running_km().is_alive():
                     await self._restart("the kernel died", deadline)
                     raise StudentError("the kernel died while answering; it was restarted") from None
                 continue
@@ -664,9 +691,10 @@ class SandboxKernel:
                 continue
             kind, content = msg["msg_type"], msg["content"]
             if kind != "status":
-                self.client.messages_left -= 1
-                if self.client.messages_left < 0:
-                    self.client.ignored_messages += 1
+                client = self._running_client()
+                client.messages_left -= 1
+                if client.messages_left < 0:
+                    client.ignored_messages += 1
                     continue
             if kind == "display_data" and mimetype in (content.get("data") or {}):
                 replies += 1
@@ -682,15 +710,15 @@ class SandboxKernel:
 
     async def _stop_request(self, msg_id: str, deadline: float) -> None:
         try:
-            await self.km.interrupt_kernel()
+            await self._running_km().interrupt_kernel()
         except Exception:
             pass
         end = time.monotonic() + 3.0
         while time.monotonic() < end:
             try:
-                msg = await self.kc.get_iopub_msg(timeout=0.5)
+                msg = await self._running_kc().get_iopub_msg(timeout=0.5)
             except Empty:
-                if not await self.km.is_alive():
+                if not await self._running_km().is_alive():
                     break
                 continue
             except Exception:

@@ -34,7 +34,7 @@ def _stub_regions(source: str, stub: tuple[str, ...], path: Path, index: int) ->
 
 
 def _student_meta(cell) -> dict:
-    meta = {}
+    meta: dict[str, object] = {}
     if cell_meta(cell):
         meta[META_KEY] = copy.deepcopy(cell_meta(cell))
     tags = cell.get("metadata", {}).get("tags")

@@ -34,12 +34,14 @@ MAX_PARENT_CHARS = 68
 try:
     import fcntl
 except ImportError:  # Windows: no advisory locks; the reaper and close() still clean up
-    fcntl = None
+    _HAVE_FLOCK = False
+else:
+    _HAVE_FLOCK = True
 
 
 def _locked_by_someone(folder: Path) -> bool:
     """Does a live process hold ``folder``'s lock? (False when it has none, or it is free.)"""
-    if fcntl is None:
+    if not _HAVE_FLOCK:
         return True  # cannot tell: leave it
     try:
         fd = os.open(folder / _LOCK, os.O_RDWR)
@@ -79,7 +81,7 @@ class RunFolder:
         remove_stale(parent)
         self.path = Path(tempfile.mkdtemp(prefix=PREFIX, dir=parent))
         self._lock_fd = None
-        if fcntl is not None:
+        if _HAVE_FLOCK:
             self._lock_fd = os.open(self.path / _LOCK, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o600)
             fcntl.flock(self._lock_fd, fcntl.LOCK_EX)
         self._reaper = self._start_reaper()

@@ -94,7 +94,7 @@ class KernelStudent(Student):
         self.test_deadline, self.deadline = test_deadline, deadline
         key = getattr(kernel, "agent_config", {}).get("key")
         self.forbid = tuple(forbid) if forbid and key else ()
-        self.key = key
+        self.key: str | None = key
         self.forbidden: str | None = None
 
     def _request(self, kind, name, args, kwargs):
@@ -118,6 +118,7 @@ class KernelStudent(Student):
                     f"the grader's watcher could not confirm that the answer does not use {', '.join(self.forbid)}"
                 )
             raise
+        assert self.key is not None  # forbid is set only with a key
         try:
             body = forbid.check_reply(reply, request, self.key)
         except forbid.ForbiddenUse as exc:

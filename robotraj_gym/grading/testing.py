@@ -250,7 +250,7 @@ class _LocalStudent(Student):
 
 
 def _run_here(spec: TestSpec) -> None:
-    kwargs = {}
+    kwargs: dict[str, object] = {}
     if "student" in spec.params:
         kwargs["student"] = _LocalStudent(vars(__main__))
     if "rng" in spec.params:
