@@ -8,18 +8,31 @@ registers them as well, so ``gym.make("RoboTraj/ViaPoint2R-v0")`` works.
 """
 
 import sys as _sys
+from typing import TYPE_CHECKING as _TYPE_CHECKING
+from typing import overload as _overload
 
 import numpy as _np
+
+if _TYPE_CHECKING:
+    from numpy.typing import ArrayLike, NDArray
 
 __version__ = "0.1.0"
 
 
-def deg(radians):
+@_overload
+def deg(radians: float) -> _np.float64: ...
+@_overload
+def deg(radians: "ArrayLike") -> "NDArray[_np.float64]": ...
+def deg(radians: "ArrayLike") -> "_np.float64 | NDArray[_np.float64]":
     """Radians to degrees (the chapter works in degrees)."""
     return _np.degrees(radians)
 
 
-def rad(degrees):
+@_overload
+def rad(degrees: float) -> _np.float64: ...
+@_overload
+def rad(degrees: "ArrayLike") -> "NDArray[_np.float64]": ...
+def rad(degrees: "ArrayLike") -> "_np.float64 | NDArray[_np.float64]":
     """Degrees to radians."""
     return _np.radians(degrees)
 

@@ -15,10 +15,14 @@ with warnings.catch_warnings():
     rtb = pytest.importorskip("roboticstoolbox")
 ruckig = pytest.importorskip("ruckig")
 
+# Example counts are multiples of the active hypothesis profile's (tests/conftest.py), so
+# HYPOTHESIS_PROFILE=quick shortens these tests too.
+EXAMPLES = settings.default.max_examples
+
 angle = st.floats(-3.0, 3.0)
 
 
-@settings(max_examples=150)
+@settings(max_examples=3 * EXAMPLES // 2)
 @given(angle, angle, st.floats(0.2, 10.0), st.floats(1.05, 1.95))
 def test_lspb_tf_and_v_max_equals_rtb_trapezoidal(q0, qf, tf, speed_factor):
     if abs(qf - q0) < 1e-6:
@@ -47,7 +51,7 @@ def test_lspb_default_rtb_speed_for_seven_joints_matches_mtraj():
     np.testing.assert_allclose(ours.qd, ref.qd, atol=1e-8)
 
 
-@settings(max_examples=150)
+@settings(max_examples=3 * EXAMPLES // 2)
 @given(angle, angle, st.floats(0.2, 10.0), angle, angle)
 def test_quintic_equals_rtb_quintic(q0, qf, tf, v0, vf):
     t = np.linspace(0, tf, 101)
@@ -83,7 +87,7 @@ def ruckig_duration(q0, qf, v_max, a_max):
     return traj.duration
 
 
-@settings(max_examples=200)
+@settings(max_examples=2 * EXAMPLES)
 @given(
     st.integers(1, 7).flatmap(
         lambda n: st.tuples(

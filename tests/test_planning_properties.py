@@ -12,6 +12,10 @@ from hypothesis import strategies as st
 from robotraj_gym.planning import InfeasibleTrajectoryError, cubic, lspb, quintic
 from robotraj_gym.planning.errors import format_pair
 
+# Example counts are multiples of the active hypothesis profile's (tests/conftest.py), so
+# HYPOTHESIS_PROFILE=quick shortens these tests too.
+EXAMPLES = settings.default.max_examples
+
 N_JOINTS = st.integers(1, 7)
 angle = st.floats(-200.0, 200.0, allow_nan=False, allow_infinity=False)
 duration = st.floats(0.05, 20.0)
@@ -63,7 +67,7 @@ def check_bound_in_message(err):
     assert err.joint is not None
 
 
-@settings(max_examples=700)
+@settings(max_examples=7 * EXAMPLES)
 @given(moves(), duration, magnitude)
 def test_lspb_tf_and_acc(move, tf, acc):
     q0, qf = move
@@ -79,7 +83,7 @@ def test_lspb_tf_and_acc(move, tf, acc):
     assert (traj.tb >= 0).all() and (traj.tb <= tf / 2 + 1e-12).all()
 
 
-@settings(max_examples=600)
+@settings(max_examples=6 * EXAMPLES)
 @given(moves(), duration, st.floats(0.01, 200.0))
 def test_lspb_tf_and_v_max(move, tf, v_max):
     q0, qf = move
@@ -96,7 +100,7 @@ def test_lspb_tf_and_v_max(move, tf, v_max):
     np.testing.assert_allclose(np.abs(traj.v_max[moving]), v_max, rtol=1e-9)
 
 
-@settings(max_examples=600)
+@settings(max_examples=6 * EXAMPLES)
 @given(moves(), st.lists(magnitude, min_size=7, max_size=7), st.lists(st.floats(0.05, 200.0), min_size=7, max_size=7))
 def test_lspb_minimum_time_respects_both_limits(move, accs, speeds):
     q0, qf = move
@@ -113,7 +117,7 @@ def test_lspb_minimum_time_respects_both_limits(move, accs, speeds):
     assert traj.duration == np.float64(own.max())
 
 
-@settings(max_examples=300)
+@settings(max_examples=3 * EXAMPLES)
 @given(moves(), duration)
 def test_cubic_and_quintic_rest_to_rest(move, tf):
     q0, qf = move

@@ -134,8 +134,10 @@ def test_facts_are_read_only_attributes():
         traj.tb[0] = 1.0
     with pytest.raises(ValueError):
         traj.coefficients[0, 0, 0] = 1.0
-    with pytest.raises(AttributeError, match="planner facts"):
+    with pytest.raises(AttributeError, match="not_a_fact"):
         traj.not_a_fact  # noqa: B018
+    with pytest.raises(AttributeError):
+        traj.tb = np.zeros(2)
     assert "tb" in dir(traj)
 
 

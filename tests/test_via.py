@@ -1,7 +1,8 @@
 """Via-point planners: cubic_via, quintic_via, lspb_via (issue B).
 
 Expected values come from outside the code under test: Craig's equations
-transcribed in plain scalar Python below (shared/REFERENCE.md), numbers
+transcribed in plain scalar Python below (docs/reference.md,
+``#lspb-through-via-points-section-74``), numbers
 worked by hand, scipy's CubicSpline, and roboticstoolbox's mstraj where its
 scheme overlaps Craig's.
 """
@@ -31,7 +32,8 @@ CONTRACT = {"points": [[10], [35], [25], [10]], "durations": [2, 1, 3], "acc": 5
 
 # ----------------------------------------------------------- reference helpers
 def craig_reference(q, t_d, acc):
-    """Craig's via-point LSPB for one joint, transcribed from REFERENCE.md with scalar math.
+    """Craig's via-point LSPB for one joint, transcribed with scalar math from docs/reference.md,
+    ``#lspb-through-via-points-section-74``.
 
     Returns (tb, v, t_linear) as lists. Needs at least 3 points.
     """
@@ -577,10 +579,14 @@ def test_chapter_figures_draw(name):
 # Random via points, durations and accelerations: either a trajectory with
 # every property above or an InfeasibleTrajectoryError whose bound is in its
 # message and really is the edge of feasibility. Never NaN. About 1600
-# examples in all.
+# examples in all with the default profile.
 from hypothesis import event, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
+
+# Example counts are multiples of the active hypothesis profile's (tests/conftest.py), so
+# HYPOTHESIS_PROFILE=quick shortens these tests too.
+EXAMPLES = settings.default.max_examples
 
 _positions = st.floats(-100.0, 100.0, allow_nan=False, allow_infinity=False)
 _durations = st.floats(0.05, 5.0)
@@ -619,7 +625,7 @@ def heuristic_reference(q, t):
     return v
 
 
-@settings(max_examples=600)
+@settings(max_examples=6 * EXAMPLES)
 @given(via_problems(), st.booleans())
 def test_property_lspb_via_valid_or_reports_its_bound(problem, pass_through):
     q, t_d, acc = problem
@@ -633,7 +639,7 @@ def test_property_lspb_via_valid_or_reports_its_bound(problem, pass_through):
     assert_lspb_via(tr, q, t_d, acc, pass_through)
 
 
-@settings(max_examples=300)
+@settings(max_examples=3 * EXAMPLES)
 @given(via_problems(), hnp.arrays(float, st.integers(1, 1), elements=st.floats(0.05, 50.0)), st.booleans())
 def test_property_lspb_via_v_max_always_feasible_within_limits(problem, speed, pass_through):
     q, _, acc = problem
@@ -649,7 +655,7 @@ def test_property_lspb_via_v_max_always_feasible_within_limits(problem, speed, p
     assert (tr.durations[1:-1] >= (D / speed).max(axis=1)[1:-1] * (1 - 1e-12)).all()
 
 
-@settings(max_examples=400)
+@settings(max_examples=4 * EXAMPLES)
 @given(timed_points(), st.sampled_from(["heuristic", "continuous"]))
 def test_property_cubic_via(problem, rule):
     q, t = problem
@@ -670,7 +676,7 @@ def test_property_cubic_via(problem, rule):
             np.testing.assert_allclose(tr.evaluate(grid, order), values, atol=1e-8 * scale_of(values))
 
 
-@settings(max_examples=300)
+@settings(max_examples=3 * EXAMPLES)
 @given(timed_points(), st.sampled_from(["heuristic", "continuous"]), st.sampled_from([None, "continuous"]))
 def test_property_quintic_via(problem, rule, accelerations):
     q, t = problem

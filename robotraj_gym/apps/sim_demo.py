@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..chapter import EXAMPLE_7_1, FIG_7_10
-from ..planning import Trajectory, lspb, lspb_via
+from ..planning import LSPBTrajectory, Trajectory, lspb, lspb_via
 from ..plotting.chapter_sim import plot_tracking
 from ..sim import ExecutionLog, Simulator, check_gui
 from ..sim.render import default_camera
@@ -31,7 +31,7 @@ __all__ = ["DEMOS", "DemoResult", "Fig710Runs", "example_7_1", "figure_7_10_runs
 _GUI_LINGER = 2.0
 
 
-def plan_example_7_1() -> Trajectory:
+def plan_example_7_1() -> LSPBTrajectory:
     """Example 7.1 as an LSPB in radians (the chapter's numbers are degrees)."""
     rad = np.radians
     return lspb(rad(EXAMPLE_7_1["q0"]), rad(EXAMPLE_7_1["qf"]), tf=EXAMPLE_7_1["tf"], acc=rad(EXAMPLE_7_1["acc"]))
@@ -47,7 +47,7 @@ class DemoResult:
     gif: Path | None
 
 
-def _report_example_7_1(traj: Trajectory, log: ExecutionLog) -> list[str]:
+def _report_example_7_1(traj: LSPBTrajectory, log: ExecutionLog) -> list[str]:
     deg = np.degrees
     acc, tf = EXAMPLE_7_1["acc"], EXAMPLE_7_1["tf"]
     lines = [f"Example 7.1 (LSPB, |acc| = {acc:g} deg/s^2, tf = {tf:g} s) on the simulated 2R arm"]

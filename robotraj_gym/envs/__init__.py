@@ -1,13 +1,13 @@
 """Gymnasium environments whose actions are via points or planner parameters.
 
-=============================  =============================================  ==============================
-id                             task                                           class
-=============================  =============================================  ==============================
-``RoboTraj/ViaPoint2R-v0``     via points around circles, planar 2R, 1 step   :class:`ViaPoint2REnv`
-``RoboTraj/SequentialVia2R-v0``  the same task, one via point per step        :class:`SequentialVia2REnv`
-``RoboTraj/ViaPointArm-v0``    via points around spheres and boxes, 6-7 DOF   :class:`ViaPointArmEnv`
-``RoboTraj/LSPBTuning-v0``     LSPB acceleration and duration for a move      :class:`LSPBTuningEnv`
-=============================  =============================================  ==============================
+=================================  =============================================  ==============================
+id                                 task                                           class
+=================================  =============================================  ==============================
+``RoboTraj/ViaPoint2R-v0``         via points around circles, planar 2R, 1 step   :class:`ViaPoint2REnv`
+``RoboTraj/SequentialVia2R-v0``    the same task, one via point per step          :class:`SequentialVia2REnv`
+``RoboTraj/ViaPointArm-v0``        via points around spheres and boxes, 6-7 DOF   :class:`ViaPointArmEnv`
+``RoboTraj/LSPBTuning-v0``         LSPB acceleration and duration for a move      :class:`LSPBTuningEnv`
+=================================  =============================================  ==============================
 
 The ids are registered when this module is imported::
 
@@ -33,8 +33,15 @@ tick, no dynamics; much faster, see :mod:`robotraj_gym.sim.kinematic`).
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
 
 from gymnasium.envs.registration import register, registry
+
+if TYPE_CHECKING:  # the type checker sees the lazy classes below as what they are
+    from .lspb_tuning import LSPBTuningEnv
+    from .sequential_via_2r import SequentialVia2REnv
+    from .via_point_2r import ViaPoint2REnv
+    from .via_point_arm import ViaPointArmEnv
 
 __all__ = ["ENV_IDS", "LSPBTuningEnv", "SequentialVia2REnv", "ViaPoint2REnv", "ViaPointArmEnv", "register_envs"]
 
@@ -68,7 +75,7 @@ def register_envs() -> None:
 register_envs()
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> object:
     # lazy: the env classes load PyBullet; importing this module only registers the ids
     if name in _CLASSES:
         return getattr(importlib.import_module(f".{_CLASSES[name]}", __name__), name)

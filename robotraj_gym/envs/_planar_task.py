@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..robots import Planar2R
 from ..sim import PLANAR_BASE_HEIGHT
 from ._planar import DECISION_MARGIN, clearance_along, line_samples_for, straight_line
 from ._world import Obstacle
@@ -63,9 +64,9 @@ _GRADIENT_STEP = 1e-4  # rad, central differences of the clearance
 class PlanarTask:
     """Draws and classifies the 2R episodes for an arm and the env's settings."""
 
-    robot: object  # robots.Planar2R
-    n_obstacles: tuple  # (min, max)
-    radii: tuple
+    robot: Planar2R
+    n_obstacles: tuple[int, int]  # (min, max)
+    radii: tuple[float, ...]
     collision_share: float
 
     # ----------------------------------------------------------- geometry

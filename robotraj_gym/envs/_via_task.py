@@ -9,15 +9,23 @@ trajectory is executed; this class does the rest of the step.
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
+from collections.abc import Sequence, Set
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from numpy.typing import NDArray
 
+from ..planning import Trajectory
+from ..sim import ExecutionLog
 from ..validation import choice, in_range, integer, positive, positive_per_joint
 from ._common import (
     PLANNERS,
+    CheckedAction,
+    Outcome,
     check_action,
     merge_weights,
     outcome_from_log,
@@ -28,6 +36,7 @@ from ._common import (
     via_error,
 )
 from ._via_actions import DURATION_RANGE, ViaFrame, duration_scale
+from ._world import Obstacle, SimWorld
 
 __all__ = ["VIA_REWARD_WEIGHTS", "Scenario", "ViaPointTask"]
 
@@ -54,7 +63,7 @@ class Scenario:
 
     start: np.ndarray
     goal: np.ndarray
-    obstacles: list  # of _world.Obstacle, in slot order
+    obstacles: list[Obstacle]  # in slot order
     blocked: bool | None  # does the straight move collide (None: not classified)
     witness: np.ndarray | None = None  # an action known to succeed (kinematically), if one was searched
     line_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -62,13 +71,39 @@ class Scenario:
     line_escape: np.ndarray = field(
         default_factory=lambda: np.zeros((0, 3))
     )  # planar tasks: unit gradient (2), step (rad)
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
 
-class ViaPointTask(gym.Env):
-    """Shared machinery; see :class:`~robotraj_gym.envs.ViaPoint2REnv` for the task's tables."""
+class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """Shared machinery; see :class:`~robotraj_gym.envs.ViaPoint2REnv` for the task's tables.
+
+    A subclass calls :meth:`_setup_via_task` in its constructor, sets
+    ``observation_space``, :attr:`max_obstacles` and :attr:`_world`, and
+    provides the hooks :meth:`_new_scenario`, :meth:`_observe` and
+    :meth:`_execute`.
+    """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+
+    action_space: gym.spaces.Box[np.float32]
+    observation_space: gym.spaces.Box[np.float32]
+    #: Obstacle slots of the observation and of the per-slot infos.
+    max_obstacles: int
+    #: The simulator the trajectories run on (and that renders).
+    _world: SimWorld
+
+    # ----------------------------------------------------------------- hooks
+    @abstractmethod
+    def _new_scenario(self, options: dict[str, Any]) -> Scenario:
+        """This episode's scenario, drawn from ``np_random`` (``options`` from :meth:`reset`)."""
+
+    @abstractmethod
+    def _observe(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float32]:
+        """The observation of the arm at ``q``, ``qd`` in the current scenario."""
+
+    @abstractmethod
+    def _execute(self, trajectory: Trajectory) -> tuple[ExecutionLog, Sequence[int], Set[str]]:
+        """Run ``trajectory``: its log, the obstacle keys of its clearances, the links allowed to rest on the floor."""
 
     def _setup_via_task(
         self,
@@ -133,7 +168,9 @@ class ViaPointTask(gym.Env):
         fractions = np.arange(1, self.n_vias + 1)[:, None] / (self.n_vias + 1)
         return self.encode(s.start + fractions * (s.goal - s.start), s.start, s.goal)
 
-    def plan(self, action: np.ndarray, start: np.ndarray, goal: np.ndarray):
+    def plan(
+        self, action: np.ndarray, start: np.ndarray, goal: np.ndarray
+    ) -> tuple[Trajectory | None, str | None, np.ndarray, float]:
         """``(trajectory or None, message, vias, scale)`` for a checked action."""
         vias, scale = self.decode(action, start, goal)
         points = np.vstack([start, vias, goal])
@@ -148,7 +185,7 @@ class ViaPointTask(gym.Env):
             raise RuntimeError("call reset() before step(): there is no episode yet")
         return self._scenario
 
-    def step(self, action):
+    def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         scenario = self._require_scenario()
         checked = check_action(action, self.action_space)
         info = self._blank_info(checked)
@@ -176,7 +213,7 @@ class ViaPointTask(gym.Env):
             self.render()
         return obs, float(sum(terms.values())), True, False, info
 
-    def _blank_info(self, checked) -> dict:
+    def _blank_info(self, checked: CheckedAction) -> dict[str, Any]:
         # nothing executed yet: the arm stays at the start, near nothing (no NaN: check_env compares infos)
         return {
             "success": False,
@@ -186,7 +223,7 @@ class ViaPointTask(gym.Env):
             "clearances": np.full(self.max_obstacles, math.inf),
             "duration": 0.0,
             "tracking_rms": 0.0,
-            "final_error": self._goal_error(self._scenario.start),
+            "final_error": self._goal_error(self._require_scenario().start),
             "via_error": 0.0,
             "joint_limit_violation": False,
             "infeasible": False,
@@ -197,7 +234,7 @@ class ViaPointTask(gym.Env):
             "duration_scale": 1.0,
         }
 
-    def _outcome_info(self, outcome, trajectory, vias) -> dict:
+    def _outcome_info(self, outcome: Outcome, trajectory: Trajectory, vias: np.ndarray) -> dict[str, Any]:
         error = self._goal_error(outcome.final_q)
         return {
             "success": bool(not outcome.collided and error <= self.goal_tolerance),
@@ -215,7 +252,7 @@ class ViaPointTask(gym.Env):
             "jerk_cost": outcome.jerk_cost,
         }
 
-    def _reward_terms(self, info: dict, outcome) -> dict:
+    def _reward_terms(self, info: dict[str, Any], outcome: Outcome | None) -> dict[str, float]:
         w = self.weights
         terms = {
             "invalid": -w["invalid"] * float(info["invalid_action"]),
@@ -228,23 +265,25 @@ class ViaPointTask(gym.Env):
 
     def _goal_error(self, q: np.ndarray) -> float:
         """Distance to the goal that ``goal_tolerance`` is compared with (joint-space norm, rad, by default)."""
-        return float(np.linalg.norm(q - self._scenario.goal))
+        return float(np.linalg.norm(q - self._require_scenario().goal))
 
     # ----------------------------------------------------------------- reset
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        self._scenario = self._new_scenario(dict(options or {}))
+        scenario = self._scenario = self._new_scenario(dict(options or {}))
         self._last_path = None
         self._last_vias = None
-        self._world.set_obstacles(self._scenario.obstacles)
-        start = self._scenario.start
+        self._world.set_obstacles(scenario.obstacles)
+        start = scenario.start
         if self.render_mode == "human":
             self._world.sim.reset(start)
-        info = {"blocked": self._scenario.blocked, "n_obstacles": len(self._scenario.obstacles)}
+        info = {"blocked": scenario.blocked, "n_obstacles": len(scenario.obstacles)}
         return self._observe(start, np.zeros_like(start)), info
 
     # ---------------------------------------------------------------- render
-    def render(self):
+    def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
             gym.logger.warn(
                 "render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor"

@@ -16,9 +16,11 @@ short grids so that most bodies are reused.
 from __future__ import annotations
 
 import warnings
-from typing import NamedTuple
+from collections.abc import Iterable, Mapping
+from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..sim import GuiUnavailableError, Simulator
 from ..sim.render import default_camera, project
@@ -32,34 +34,34 @@ class Obstacle(NamedTuple):
     """A fixed obstacle: ``kind`` ``"sphere"`` (``size = (r,)``) or ``"box"`` (``size`` = half extents)."""
 
     kind: str
-    position: tuple
-    size: tuple
+    position: tuple[float, ...]
+    size: tuple[float, ...]
 
     @property
-    def shape_key(self) -> tuple:
+    def shape_key(self) -> tuple[object, ...]:
         return (self.kind, *np.round(self.size, 6).tolist())
 
 
 class SimWorld:
     """A lazily created simulator for one environment, with its obstacles in sync."""
 
-    def __init__(self, robot, *, gui: bool = False, sim_options=None):
+    def __init__(self, robot: object, *, gui: bool = False, sim_options: Mapping[str, Any] | None = None):
         self.robot = robot
         self.gui = gui
         self.sim_options = dict(sim_options or {})
-        self._sim = None
-        self._bodies: list[tuple[tuple, int]] = []  # (shape key, body id), in slot order
+        self._sim: Simulator | None = None
+        self._bodies: list[tuple[tuple[object, ...], int]] = []  # (shape key, body id), in slot order
         self._wanted: list[Obstacle] = []
         self._synced = True
         self.gui_failed: str | None = None
 
     @property
-    def sim(self):
+    def sim(self) -> Simulator:
         """The simulator (made now if it was not yet), obstacles up to date."""
         if self._sim is None:
             self._sim = self._make_sim()
         if not self._synced:
-            self._apply(self._wanted)
+            self._apply(self._sim, self._wanted)
             self._synced = True
         return self._sim
 
@@ -67,7 +69,7 @@ class SimWorld:
     def is_open(self) -> bool:
         return self._sim is not None
 
-    def _make_sim(self):
+    def _make_sim(self) -> Simulator:
         if self.gui:
             try:
                 return Simulator(self.robot, "gui", **self.sim_options)
@@ -79,12 +81,12 @@ class SimWorld:
                 )
         return Simulator(self.robot, "direct", **self.sim_options)
 
-    def set_obstacles(self, obstacles) -> None:
+    def set_obstacles(self, obstacles: Iterable[Obstacle]) -> None:
         """The episode's obstacles; the simulator follows when it is next used."""
         self._wanted = list(obstacles)
         self._synced = False
         if self._sim is not None:
-            self._apply(self._wanted)
+            self._apply(self._sim, self._wanted)
             self._synced = True
 
     def obstacle_ids(self) -> list[int]:
@@ -92,14 +94,13 @@ class SimWorld:
         self.sim  # noqa: B018 - makes and syncs
         return [body for _, body in self._bodies]
 
-    def _apply(self, obstacles) -> None:
-        with self._sim.obstacle_changes():  # one save of PyBullet's state for the whole episode's changes
-            self._apply_each(obstacles)
+    def _apply(self, sim: Simulator, obstacles: list[Obstacle]) -> None:
+        with sim.obstacle_changes():  # one save of PyBullet's state for the whole episode's changes
+            self._apply_each(sim, obstacles)
 
-    def _apply_each(self, obstacles) -> None:
-        sim = self._sim
+    def _apply_each(self, sim: Simulator, obstacles: list[Obstacle]) -> None:
         spare = list(self._bodies)
-        placed: list[tuple[tuple, int] | None] = [None] * len(obstacles)
+        placed: list[tuple[tuple[object, ...], int] | None] = [None] * len(obstacles)
         for i, ob in enumerate(obstacles):
             match = next((entry for entry in spare if entry[0] == ob.shape_key), None)
             if match is not None:
@@ -108,18 +109,26 @@ class SimWorld:
                 placed[i] = match
         for _, body in spare:
             sim.remove_obstacle(body)
-        for i, ob in enumerate(obstacles):
-            if placed[i] is None:
-                placed[i] = (ob.shape_key, self._add(sim, ob))
-        self._bodies = placed
+        self._bodies = [
+            (ob.shape_key, self._add(sim, ob)) if entry is None else entry
+            for entry, ob in zip(placed, obstacles, strict=True)
+        ]
 
     @staticmethod
-    def _add(sim, ob: Obstacle) -> int:
+    def _add(sim: Simulator, ob: Obstacle) -> int:
         if ob.kind == "sphere":
             return sim.add_sphere(ob.position, ob.size[0])
         return sim.add_box(ob.position, ob.size)
 
-    def render(self, width: int, height: int, *, path=None, goal=None, vias=None) -> np.ndarray:
+    def render(
+        self,
+        width: int,
+        height: int,
+        *,
+        path: NDArray[np.float64] | None = None,
+        goal: NDArray[np.float64] | None = None,
+        vias: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.uint8]:
         """A frame of the scene, with the executed tool path (orange), the via points' tool
         positions (blue) and the goal's (green) drawn over it (joint configurations in, rad)."""
         frame = self.sim.render(width, height)
@@ -132,8 +141,8 @@ class SimWorld:
         picture = Image.fromarray(frame)
         draw = ImageDraw.Draw(picture)
         for q, color in marks:
-            pixels = project(arm.tool_path(np.atleast_2d(q)), camera, width, height)
-            pixels = [tuple(p) for p in pixels[np.isfinite(pixels).all(axis=1)].tolist()]
+            projected = project(arm.tool_path(np.atleast_2d(q)), camera, width, height)
+            pixels = [tuple(p) for p in projected[np.isfinite(projected).all(axis=1)].tolist()]
             if color is _PATH and len(pixels) > 1:
                 draw.line(pixels, fill=color, width=2)
             elif color is not _PATH:

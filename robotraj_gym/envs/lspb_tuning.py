@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from types import MappingProxyType
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from numpy.typing import NDArray
 
-from ..planning import lspb_via
+from ..planning import Trajectory, lspb_via
 from ..robots import ARMS
 from ..sim.kinematic import execute_kinematic
 from ..validation import choice, positive, positive_per_joint
@@ -42,7 +44,7 @@ _MAX_STRETCH = 3.0  # the longest duration, as a multiple of the minimum time
 _SPEED_CAP = 3.0  # rad/s: URDF speeds above this are capped for planning
 
 
-class LSPBTuningEnv(gym.Env):
+class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """Pick per-joint blend accelerations and the duration of an LSPB move (the chapter's Example 7.1 choice).
 
     The chapter plans Example 7.1 with an acceleration "within the
@@ -104,6 +106,9 @@ class LSPBTuningEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
 
+    action_space: gym.spaces.Box[np.float32]
+    observation_space: gym.spaces.Box[np.float32]
+
     def __init__(
         self,
         robot: str = "planar2r",
@@ -138,10 +143,12 @@ class LSPBTuningEnv(gym.Env):
         low = np.concatenate([np.tile(lo, 2 + self.n_vias), [0.0]]).astype(np.float32)
         high = np.concatenate([np.tile(hi, 2 + self.n_vias), [20.0]]).astype(np.float32)
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
-        self._points = None
+        self._points: NDArray[np.float64] | None = None  # start, vias, goal of the episode
 
     # ----------------------------------------------------------------- reset
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         options = dict(options or {})
         rng = self.np_random
@@ -153,8 +160,8 @@ class LSPBTuningEnv(gym.Env):
             if options.get("vias") is None
             else np.asarray(options["vias"], dtype=float).reshape(-1, start.size)
         )
-        self._points = np.vstack([start, vias, goal])
-        nominal, message = try_plan(lambda: _lspb_via(self._points, v_max=self.v_max, acc=self.acc_limit))
+        points = self._points = np.vstack([start, vias, goal])
+        nominal, message = try_plan(lambda: _lspb_via(points, v_max=self.v_max, acc=self.acc_limit))
         if nominal is None or nominal.duration <= 0.0:
             raise ValueError(f"the move in options cannot be planned: {message or 'start and goal coincide'}")
         self._nominal = np.asarray(nominal.durations, dtype=float)
@@ -182,8 +189,13 @@ class LSPBTuningEnv(gym.Env):
         jitter = rng.uniform(-0.3, 0.3, (self.n_vias, start.size))
         return np.clip(start + fractions * (goal - start) + jitter, self._lower, self._upper)
 
-    def _observe(self) -> np.ndarray:
-        obs = np.concatenate([self._points.reshape(-1), [self.minimum_duration]]).astype(np.float32)
+    def _require_points(self) -> NDArray[np.float64]:
+        if self._points is None:
+            raise RuntimeError("call reset() before step(): there is no episode yet")
+        return self._points
+
+    def _observe(self) -> NDArray[np.float32]:
+        obs = np.concatenate([self._require_points().reshape(-1), [self.minimum_duration]]).astype(np.float32)
         return np.clip(obs, self.observation_space.low, self.observation_space.high)
 
     # ------------------------------------------------------- reference actions
@@ -219,11 +231,10 @@ class LSPBTuningEnv(gym.Env):
         acc = self.acc_limit * (_MIN_FRACTION + (1.0 - _MIN_FRACTION) * unit[:-1])
         return acc, 1.0 + unit[-1] * (_MAX_STRETCH - 1.0)
 
-    def step(self, action):
-        if self._points is None:
-            raise RuntimeError("call reset() before step(): there is no episode yet")
+    def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        points = self._require_points()
         checked = check_action(action, self.action_space)
-        info = {
+        info: dict[str, Any] = {
             "success": False,
             "duration": 0.0,
             "minimum_duration": self.minimum_duration,
@@ -231,7 +242,7 @@ class LSPBTuningEnv(gym.Env):
             "peak_torque_ratio": 0.0,
             "tracking_rms": 0.0,
             "overshoot": 0.0,
-            "final_error": float(np.abs(self._points[-1] - self._points[0]).max()),  # the arm stays at the start
+            "final_error": float(np.abs(points[-1] - points[0]).max()),  # the arm stays at the start
             "accelerations": np.full(self.model.n_joints, np.nan),
             "infeasible": False,
             "message": "",
@@ -244,7 +255,7 @@ class LSPBTuningEnv(gym.Env):
         if checked.value is not None:
             acc, stretch = self.decode(checked.value)
             info["accelerations"] = acc
-            trajectory, message = try_plan(lambda: _lspb_via(self._points, durations=self._nominal * stretch, acc=acc))
+            trajectory, message = try_plan(lambda: _lspb_via(points, durations=self._nominal * stretch, acc=acc))
             if trajectory is None:
                 info.update(infeasible=True, message=message)
                 terms["infeasible"] = -w["infeasible"]
@@ -255,10 +266,11 @@ class LSPBTuningEnv(gym.Env):
             self.render()
         return self._observe(), float(sum(terms.values())), True, False, info
 
-    def _run(self, trajectory, info: dict) -> dict:
+    def _run(self, trajectory: Trajectory, info: dict[str, Any]) -> dict[str, float]:
         sim = self._world.sim
         log = sim.execute(trajectory) if self.physics else execute_kinematic(sim, trajectory, torques=True)
-        goal, start = self._points[-1], self._points[0]
+        points = self._require_points()
+        goal, start = points[-1], points[0]
         direction = np.sign(goal - start)
         overshoot = float(max(0.0, np.max((log.q - goal) * direction)))
         final_error = float(np.abs(log.q[-1] - goal).max())
@@ -292,7 +304,7 @@ class LSPBTuningEnv(gym.Env):
         }
 
     # ---------------------------------------------------------------- render
-    def render(self):
+    def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
             gym.logger.warn(
                 "render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor"

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from types import MappingProxyType
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from numpy.typing import NDArray
 
 from ..planning import SERVO_PERIOD, Trajectory, cubic_via, quintic_via
 from ..validation import choice, integer, positive
@@ -20,7 +22,7 @@ from ._common import (
 )
 from ._planar_task import OBSTACLE_RADII
 from ._via_actions import ViaFrame, duration_scale
-from ._via_task import VIA_REWARD_WEIGHTS
+from ._via_task import VIA_REWARD_WEIGHTS, Scenario
 from ._world import SimWorld
 from .via_point_2r import (
     COLLISION_CHECKS,
@@ -40,7 +42,7 @@ SEQUENTIAL_REWARD_WEIGHTS = MappingProxyType({**VIA_REWARD_WEIGHTS, "progress": 
 _PLANNERS = {"cubic_via": cubic_via, "quintic_via": quintic_via}
 
 
-class SequentialVia2REnv(gym.Env):
+class SequentialVia2REnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """The ViaPoint2R task with one via point per step, re-planned from the current state.
 
     Episodes are drawn exactly as in :class:`ViaPoint2REnv` (same arm,
@@ -98,6 +100,9 @@ class SequentialVia2REnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
 
+    action_space: gym.spaces.Box[np.float32]
+    observation_space: gym.spaces.Box[np.float32]
+
     def __init__(
         self,
         planner: str = "cubic_via",
@@ -149,24 +154,32 @@ class SequentialVia2REnv(gym.Env):
         self.observation_space = planar_observation_space(self.robot, self.max_obstacles, extra=1)
         self.render_mode, self.render_size = render_mode, tuple(int(v) for v in render_size)
         self._world = SimWorld(self.robot, gui=render_mode == "human", sim_options={"control": control})
-        self._scenario = None
+        self._scenario: Scenario | None = None
+        self._last_path: NDArray[np.float64] | None = None
 
     # ----------------------------------------------------------------- reset
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
         self._episodes._np_random = self.np_random  # one random stream for the episode
-        self._scenario = new_planar_scenario(self._episodes, dict(options or {}))
-        self._world.set_obstacles(self._scenario.obstacles)
-        self._q, self._qd = self._scenario.start.copy(), np.zeros(2)
+        scenario = self._scenario = new_planar_scenario(self._episodes, dict(options or {}))
+        self._world.set_obstacles(scenario.obstacles)
+        self._q, self._qd = scenario.start.copy(), np.zeros(2)
         self._measured = (self._q, self._qd)
         self._segments = 0
         self._last_path = None
         if self.render_mode == "human":
             self._world.sim.reset(self._q)
-        return self._observe(), {"blocked": self._scenario.blocked, "n_obstacles": len(self._scenario.obstacles)}
+        return self._observe(), {"blocked": scenario.blocked, "n_obstacles": len(scenario.obstacles)}
 
-    def _observe(self) -> np.ndarray:
-        s, task = self._scenario, self._episodes.task
+    def _require_scenario(self) -> Scenario:
+        if self._scenario is None:
+            raise RuntimeError("call reset() before step(): there is no episode yet")
+        return self._scenario
+
+    def _observe(self) -> NDArray[np.float32]:
+        s, task = self._require_scenario(), self._episodes.task
         s.line_clearance, s.line_fraction, s.line_escape = task.line_features(
             self._q, s.goal, s.extra["centers"], s.extra["radii"]
         )
@@ -184,7 +197,7 @@ class SequentialVia2REnv(gym.Env):
     # ------------------------------------------------------------------ step
     def via_point(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
         """The via point of a checked action from the current state, and whether it is the goal."""
-        goal = self._scenario.goal
+        goal = self._require_scenario().goal
         gap = goal - self._q
         length = float(np.linalg.norm(gap))
         base = self._q + gap * min(1.0, self.max_step / length) if length > 0 else goal
@@ -195,8 +208,8 @@ class SequentialVia2REnv(gym.Env):
             return goal.copy(), True
         return via, False
 
-    def _segment(self, via: np.ndarray, final: bool, scale: float):
-        goal = self._scenario.goal
+    def _segment(self, via: np.ndarray, final: bool, scale: float) -> Trajectory:
+        goal = self._require_scenario().goal
         points = np.vstack([self._q, goal]) if final else np.vstack([self._q, via, goal])
         durations = polynomial_durations(points, self.v_max, self.acc, self.planner) * scale
         # whole servo periods: a segment ending between two ticks would get a tick at rest appended
@@ -208,11 +221,10 @@ class SequentialVia2REnv(gym.Env):
         # the first segment only: the next step re-plans from its end
         return Trajectory(plan.breakpoints[:2], plan.coefficients[:1])
 
-    def step(self, action):
-        if self._scenario is None:
-            raise RuntimeError("call reset() before step(): there is no episode yet")
+    def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        self._require_scenario()
         checked = check_action(action, self.action_space)
-        info = {
+        info: dict[str, Any] = {
             "invalid_action": checked.invalid,
             "invalid_reason": checked.reason or "",
             "infeasible": False,
@@ -234,7 +246,7 @@ class SequentialVia2REnv(gym.Env):
     def _execute_segment(self, segment, via, final, info, terms):
         log, keys = self._run(segment)
         outcome = outcome_from_log(log, keys, acc_ref=self.acc)
-        goal = self._scenario.goal
+        goal = self._require_scenario().goal
         before = float(np.linalg.norm(goal - self._q))
         end = segment.position(segment.duration)
         self._q, self._qd = end, segment.velocity(segment.duration)
@@ -279,7 +291,7 @@ class SequentialVia2REnv(gym.Env):
         return execute_planar(self, segment, reset=self._segments == 0)
 
     # ---------------------------------------------------------------- render
-    def render(self):
+    def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:
             gym.logger.warn(
                 "render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor"

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence, Set
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ..chapter import EXAMPLE_7_1_ARM
-from ..planning import SERVO_PERIOD
+from ..planning import SERVO_PERIOD, Trajectory
 from ..robots import Planar2R
-from ..sim import setpoints
+from ..sim import ExecutionLog, setpoints
 from ..sim.kinematic import execute_kinematic
 from ..validation import choice, count_range, finite, in_range, positive_array
 from ._common import CLEARANCE_CAP
@@ -35,7 +38,7 @@ def planar_arm() -> Planar2R:
     return Planar2R(**EXAMPLE_7_1_ARM, joint_limits=PLANAR_JOINT_LIMITS)
 
 
-def planar_observation_space(robot: Planar2R, max_obstacles: int, extra: int = 0) -> gym.spaces.Box:
+def planar_observation_space(robot: Planar2R, max_obstacles: int, extra: int = 0) -> gym.spaces.Box[np.float32]:
     """The Box of :func:`planar_observation` (bounds in the order of the layout table)."""
     lo, hi = np.asarray(robot.joint_limits, dtype=float).T
     speed = 2.0 * np.asarray(robot.velocity_limits, dtype=float)
@@ -47,7 +50,15 @@ def planar_observation_space(robot: Planar2R, max_obstacles: int, extra: int = 0
     return gym.spaces.Box(np.array(low, dtype=np.float32), np.array(high, dtype=np.float32), dtype=np.float32)
 
 
-def planar_observation(space, robot, q, qd, scenario: Scenario, max_obstacles: int, extra=()) -> np.ndarray:
+def planar_observation(
+    space: gym.spaces.Box[np.float32],
+    robot: Planar2R,
+    q: NDArray[np.float64],
+    qd: NDArray[np.float64],
+    scenario: Scenario,
+    max_obstacles: int,
+    extra: ArrayLike = (),
+) -> NDArray[np.float32]:
     """Flat float32 observation (layout in the env docstrings), clipped into ``space``."""
     centers, radii = scenario.extra["centers"], scenario.extra["radii"]
     slots = np.zeros((max_obstacles, _OBSTACLE_FEATURES))
@@ -220,14 +231,16 @@ class ViaPoint2REnv(ViaPointTask):
         self._world = SimWorld(robot, gui=render_mode == "human", sim_options={"control": control})
 
     # ----------------------------------------------------------------- reset
-    def _new_scenario(self, options: dict) -> Scenario:
+    def _new_scenario(self, options: dict[str, Any]) -> Scenario:
         return new_planar_scenario(self, options)
 
-    def _observe(self, q, qd) -> np.ndarray:
-        return planar_observation(self.observation_space, self.robot, q, qd, self._scenario, self.max_obstacles)
+    def _observe(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float32]:
+        return planar_observation(
+            self.observation_space, self.robot, q, qd, self._require_scenario(), self.max_obstacles
+        )
 
     # --------------------------------------------------------------- execute
-    def _execute(self, trajectory):
+    def _execute(self, trajectory: Trajectory) -> tuple[ExecutionLog, Sequence[int], Set[str]]:
         """Run the trajectory: physics, kinematic in PyBullet, or kinematic analytic."""
         log, keys = execute_planar(self, trajectory)
         return log, keys, frozenset()

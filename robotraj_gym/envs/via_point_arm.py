@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence, Set
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
+from numpy.typing import NDArray
 
+from ..planning import Trajectory
 from ..robots import ARMS
+from ..sim import ExecutionLog
 from ..sim.kinematic import execute_kinematic, link_positions, pose_contacts, resting_links
 from ..validation import choice, count_range, in_range
-from ._common import CLEARANCE_CAP, outcome_from_log
+from ._common import CLEARANCE_CAP, Outcome, outcome_from_log
 from ._via_task import Scenario, ViaPointTask
 from ._world import Obstacle, SimWorld
 
@@ -146,7 +152,7 @@ class ViaPointArmEnv(ViaPointTask):
         return self._scenario
 
     # ------------------------------------------------------------ observation
-    def _observation_space(self) -> gym.spaces.Box:
+    def _observation_space(self) -> gym.spaces.Box[np.float32]:
         n = self.model.n_joints
         lo, hi = self.frame.lower, self.frame.upper
         speed = 2.0 * np.asarray(self.model.velocity_limits, dtype=float)
@@ -162,8 +168,8 @@ class ViaPointArmEnv(ViaPointTask):
     def _tool(self, q) -> np.ndarray:
         return np.asarray(self.model.fk(q))[:3, 3]
 
-    def _observe(self, q, qd) -> np.ndarray:
-        s = self._scenario
+    def _observe(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float32]:
+        s = self._require_scenario()
         slots = np.zeros((self.n_obstacles[1], _OBSTACLE_FEATURES))
         for i, ob in enumerate(s.obstacles):
             size = np.repeat(ob.size[0], 3) if ob.kind == "sphere" else np.asarray(ob.size)
@@ -176,22 +182,22 @@ class ViaPointArmEnv(ViaPointTask):
     def _goal_error(self, q: np.ndarray) -> float:
         if self.goal_kind == "joints":
             return super()._goal_error(q)
-        return float(np.linalg.norm(self._tool(q) - self._scenario.extra["target"]))
+        return float(np.linalg.norm(self._tool(q) - self._require_scenario().extra["target"]))
 
-    def _outcome_info(self, outcome, trajectory, vias) -> dict:
+    def _outcome_info(self, outcome: Outcome, trajectory: Trajectory, vias: np.ndarray) -> dict[str, Any]:
         info = super()._outcome_info(outcome, trajectory, vias)
         if self.goal_kind == "position":
             info["success"] = bool(not outcome.collided and info["final_error"] <= self.position_tolerance)
         return info
 
     # --------------------------------------------------------------- execute
-    def _execute(self, trajectory):
+    def _execute(self, trajectory: Trajectory) -> tuple[ExecutionLog, Sequence[int], Set[str]]:
         sim = self._world.sim
         log = sim.execute(trajectory) if self.physics else execute_kinematic(sim, trajectory)
         return log, self._world.obstacle_ids(), self._resting
 
     # ------------------------------------------------------------- scenarios
-    def _new_scenario(self, options: dict) -> Scenario:
+    def _new_scenario(self, options: dict[str, Any]) -> Scenario:
         rng = self.np_random
         given = options.get("obstacles")
         wanted = options.get("blocked")
@@ -209,6 +215,8 @@ class ViaPointArmEnv(ViaPointTask):
                 break
         if scenario is None:  # every draw had an unusable endpoint: the last one, obstacles as drawn
             scenario = self._classified(start, goal, obstacles, force=True)
+            if scenario is None:
+                raise RuntimeError("internal error: _classified(force=True) gave no scenario")
         if scenario.blocked:
             scenario.witness = self._witness(rng, scenario)
         return scenario

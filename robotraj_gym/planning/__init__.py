@@ -1,7 +1,16 @@
 """Trajectory planning in pure numpy/scipy: every planner returns a :class:`Trajectory`.
 
 * :func:`cubic`, :func:`quintic`: point-to-point polynomials (section 7.3);
-* :func:`lspb`: linear segments with parabolic blends (eqs. 7.1-7.9).
+* :func:`lspb`: linear segments with parabolic blends (eqs. 7.1-7.9);
+* :func:`cubic_via`, :func:`quintic_via`, :func:`lspb_via`: through via
+  points (sections 7.3-7.4);
+* :func:`cartesian_line`, :func:`compare_joint_cartesian`: straight lines
+  in Cartesian space (section 7.6).
+
+Each planner's result is a subclass of :class:`Trajectory` whose read-only
+properties hold what the planner computed (:class:`LSPBTrajectory` has
+``tb``, ``v_max``, ...; see :mod:`robotraj_gym.planning.results`). The
+equations are in docs/reference.md.
 """
 
 from .cartesian import (
@@ -15,18 +24,33 @@ from .cartesian import (
 from .errors import InfeasibleTrajectoryError
 from .lspb import blend_time, lspb, minimum_time
 from .polynomial import cubic, cubic_coefficients, quintic, quintic_coefficients
+from .results import (
+    HermiteTrajectory,
+    LSPBTrajectory,
+    LSPBViaTrajectory,
+    PolynomialTrajectory,
+    QuinticViaTrajectory,
+    ViaTrajectory,
+)
 from .trajectory import SERVO_PERIOD, Samples, Trajectory
-from .via import cubic_via, heuristic_velocities, lspb_via, quintic_via, spline_velocities
+from .via_lspb import lspb_via
+from .via_polynomial import cubic_via, heuristic_velocities, quintic_via, spline_velocities
 
 __all__ = [
     "SERVO_PERIOD",
     "CartesianPlan",
+    "HermiteTrajectory",
     "InfeasibleTrajectoryError",
     "JointSpacePlan",
+    "LSPBTrajectory",
+    "LSPBViaTrajectory",
     "PathReport",
     "PlanComparison",
+    "PolynomialTrajectory",
+    "QuinticViaTrajectory",
     "Samples",
     "Trajectory",
+    "ViaTrajectory",
     "blend_time",
     "cartesian_line",
     "compare_joint_cartesian",

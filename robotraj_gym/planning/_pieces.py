@@ -1,7 +1,7 @@
 """Merge per-joint piecewise polynomials onto one set of breakpoints.
 
 LSPB blends for a different time on each joint (Example 7.1: 0.347 s and
-0.128 s), but a :class:`Trajectory` has one time axis for all joints. The
+0.128 s), but a trajectory has one time axis for all joints. The
 planners therefore describe each joint with its own breakpoints, all joints
 with the same number of pieces, and this module re-expresses them on the
 union of those breakpoints by a Taylor shift of each piece.
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .trajectory import Trajectory
+from .trajectory import FloatArray
 
 __all__ = ["merge_joint_pieces"]
 
@@ -19,7 +19,7 @@ __all__ = ["merge_joint_pieces"]
 _MERGE_RTOL = 1e-12
 
 
-def _union_breakpoints(breaks: np.ndarray) -> np.ndarray:
+def _union_breakpoints(breaks: FloatArray) -> FloatArray:
     flat = np.sort(breaks, axis=None)
     end = flat[-1]
     keep = np.empty(flat.size, dtype=bool)
@@ -32,7 +32,7 @@ def _union_breakpoints(breaks: np.ndarray) -> np.ndarray:
     return union
 
 
-def _taylor_shift(coeffs: np.ndarray, offset: np.ndarray) -> np.ndarray:
+def _taylor_shift(coeffs: FloatArray, offset: FloatArray) -> FloatArray:
     """Coefficients ``(k, U, n)`` of p(offset + tau) given those of p(tau).
 
     c'_i = sum_{l >= i} binom(l, i) c_l offset^(l - i), done as repeated
@@ -48,9 +48,9 @@ def _taylor_shift(coeffs: np.ndarray, offset: np.ndarray) -> np.ndarray:
 
 
 def merge_joint_pieces(
-    breaks: np.ndarray, coeffs: np.ndarray, facts: dict, *, shared: bool | None = None
-) -> Trajectory:
-    """One :class:`Trajectory` from per-joint pieces.
+    breaks: FloatArray, coeffs: FloatArray, *, shared: bool | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Breakpoints ``(M+1,)`` and coefficients ``(M, k, n_joints)`` of one trajectory from per-joint pieces.
 
     Parameters
     ----------
@@ -63,6 +63,9 @@ def merge_joint_pieces(
     shared : bool, optional
         The caller already knows whether all joints share their breakpoints
         (within ``_MERGE_RTOL``); None makes this function check.
+
+    The result is for :meth:`Trajectory.construct_fast`: valid, and not
+    shared with anything the caller still changes.
     """
     m, _k, n = coeffs.shape
     end = float(breaks[-1, 0])
@@ -75,7 +78,7 @@ def merge_joint_pieces(
         )
     if shared:
         # All joints share their breakpoints: nothing to merge.
-        return Trajectory._from_parts(breaks[:, 0].copy(), coeffs, facts)
+        return breaks[:, 0].copy(), coeffs
     union = _union_breakpoints(breaks)
     starts = union[:-1]
     mids = 0.5 * (starts + union[1:])
@@ -85,4 +88,4 @@ def merge_joint_pieces(
     offset = starts[:, None] - breaks[piece, cols]
     local = coeffs.transpose(1, 0, 2)[:, piece, cols]  # (k, U, n), a copy
     merged = _taylor_shift(local, offset).transpose(1, 0, 2)
-    return Trajectory._from_parts(union, np.ascontiguousarray(merged), facts)
+    return union, np.ascontiguousarray(merged)

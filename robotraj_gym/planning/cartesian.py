@@ -47,17 +47,20 @@ Choices this module makes (the chapter leaves them open):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..validation import finite, positive, positive_array, rigid_transform
 from .errors import InfeasibleTrajectoryError, format_pair
 from .lspb import lspb
 from .polynomial import cubic_coefficients
-from .trajectory import SERVO_PERIOD, Samples, Trajectory
+from .results import HermiteTrajectory, LSPBTrajectory
+from .trajectory import SERVO_PERIOD, FloatArray, Samples, Trajectory
 
 __all__ = [
     "BRANCH_JUMP",
@@ -87,6 +90,12 @@ _EULER = "xyz"  # extrinsic x, then y, then z: roll, pitch, yaw
 # a speed counts as over its limit beyond this relative rounding
 _LIMIT_RTOL = 1e-9
 
+# A robot model: any object with the robot interface of robotraj_gym.robots
+# (task, n_joints, velocity_limits, fk, jacobian, ik_endpoint, ik_track).
+# Its Protocol lives in robots, a layer above planning that planning may not
+# import, and the interface is checked at run time (_check_robot).
+_Robot = Any
+
 
 # ---------------------------------------------------------------- value types
 @dataclass(frozen=True, eq=False)
@@ -100,15 +109,15 @@ class CartesianSamples:
     ``rpy`` holds the planned roll, pitch, yaw in ``"rpy"`` mode.
     """
 
-    t: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
+    t: FloatArray
+    position: FloatArray
+    velocity: FloatArray
+    acceleration: FloatArray
     orientation: Rotation | None = None
-    angular_velocity: np.ndarray | None = None
-    rpy: np.ndarray | None = None
+    angular_velocity: FloatArray | None = None
+    rpy: FloatArray | None = None
 
-    def poses(self) -> np.ndarray:
+    def poses(self) -> FloatArray:
         """The poses the robot is asked for: ``(N, 2)`` positions for planar
         robots, ``(N, 4, 4)`` homogeneous transforms for spatial ones."""
         if self.orientation is None:
@@ -119,7 +128,7 @@ class CartesianSamples:
         out[:, 3, 3] = 1.0
         return out
 
-    def twist(self) -> np.ndarray:
+    def twist(self) -> FloatArray:
         """The velocity the Jacobian maps to: ``(N, 2)`` or ``(N, 6)`` = [v, omega]."""
         if self.angular_velocity is None:
             return self.velocity
@@ -144,7 +153,7 @@ class WorkspaceExit:
 
     index: int
     time: float
-    position: tuple
+    position: tuple[float, ...]
     error: Any
     n_outside: int
 
@@ -265,7 +274,7 @@ class PathReport:
 
 @dataclass(frozen=True, eq=False)
 class _PlannedMove:
-    robot: Any
+    robot: _Robot
     cartesian: CartesianSamples
     joints: Samples
     trajectory: Trajectory
@@ -311,10 +320,10 @@ class CartesianPlan(_PlannedMove):
     joints : Samples
         The IK solution at every tick (``q``), joint velocities from the
         Jacobian (``qd``) and the accelerations of :attr:`trajectory`.
-    trajectory : Trajectory
+    trajectory : HermiteTrajectory
         Piecewise cubic Hermite through ``joints`` (one piece per tick).
     report : PathReport
-    path : Trajectory
+    path : LSPBTrajectory
         The LSPB on the Cartesian axes, named by :attr:`axes`.
     axes : tuple of str
     reached : numpy.ndarray of bool
@@ -322,9 +331,9 @@ class CartesianPlan(_PlannedMove):
         samples are a best effort).
     """
 
-    path: Trajectory | None = None
-    axes: tuple = ()
-    reached: np.ndarray | None = None
+    path: LSPBTrajectory | None = None
+    axes: tuple[str, ...] = ()
+    reached: npt.NDArray[np.bool_] | None = None
     space: ClassVar[str] = "cartesian"
 
 
@@ -357,11 +366,14 @@ class PlanComparison:
     __str__ = table
 
 
-def _fmt_event(event, what) -> str:
+_Event = TypeVar("_Event", VelocityExcess, WorkspaceExit, BranchChange)
+
+
+def _fmt_event(event: _Event | None, what: Callable[[_Event], str]) -> str:
     return "no" if event is None else f"{what(event)} at {event.time:.3f} s"
 
 
-_COMPARISON_ROWS = (
+_COMPARISON_ROWS: tuple[tuple[str, Callable[[PathReport], str]], ...] = (
     ("duration (s)", lambda r: f"{r.duration:.3f}"),
     ("peak joint speed (rad/s)", lambda r: f"{r.peak_speed:.3g} (joint {r.peak_speed_joint + 1})"),
     ("velocity limit exceeded", lambda r: _fmt_event(r.velocity_excess, lambda v: f"joint {v.joint + 1}")),
@@ -376,15 +388,15 @@ _COMPARISON_ROWS = (
 # ---------------------------------------------------------------- endpoints
 @dataclass(frozen=True)
 class _Endpoint:
-    position: np.ndarray
+    position: FloatArray
     rotation: Rotation | None
-    native: np.ndarray  # what the robot's IK takes
+    native: FloatArray  # what the robot's IK takes
 
 
 _ROBOT_NEEDS = ("task", "n_joints", "velocity_limits", "fk", "jacobian", "ik_endpoint", "ik_track")
 
 
-def _check_robot(robot) -> None:
+def _check_robot(robot: _Robot) -> None:
     missing = [name for name in _ROBOT_NEEDS if not hasattr(robot, name)]
     if missing:
         raise TypeError(
@@ -394,7 +406,7 @@ def _check_robot(robot) -> None:
         raise ValueError(f"robot.task must be 'planar' or 'spatial', got {robot.task!r}")
 
 
-def _endpoint(robot, pose, name: str) -> _Endpoint:
+def _endpoint(robot: _Robot, pose: npt.ArrayLike, name: str) -> _Endpoint:
     if robot.task != "planar":
         arr = rigid_transform(name, pose)
         return _Endpoint(arr[:3, 3].copy(), Rotation.from_matrix(arr[:3, :3]), arr.copy())
@@ -407,7 +419,7 @@ def _endpoint(robot, pose, name: str) -> _Endpoint:
 
 
 # ------------------------------------------------------------ the LSPB axes
-def _split_magnitude(value, name: str):
+def _split_magnitude(value: npt.ArrayLike | None, name: str) -> tuple[float, float] | tuple[None, None]:
     """(linear, angular) from a scalar or a pair; (None, None) when not given."""
     if value is None:
         return None, None
@@ -422,15 +434,15 @@ def _split_magnitude(value, name: str):
 
 @dataclass(frozen=True)
 class _Axes:
-    names: tuple
-    start: np.ndarray
-    goal: np.ndarray
+    names: tuple[str, ...]
+    start: FloatArray
+    goal: FloatArray
     n_position: int
     length: float
 
 
-def _orientation_axes(a: _Endpoint, b: _Endpoint, orientation: str):
-    if a.rotation is None:
+def _orientation_axes(a: _Endpoint, b: _Endpoint, orientation: str) -> tuple[tuple[str, ...], FloatArray, FloatArray]:
+    if a.rotation is None or b.rotation is None:
         return (), np.zeros(0), np.zeros(0)
     if orientation == "rpy":
         start = a.rotation.as_euler(_EULER)
@@ -454,11 +466,11 @@ def _axes(a: _Endpoint, b: _Endpoint, orientation: str) -> _Axes:
     )
 
 
-def _axis_magnitudes(axes: _Axes, value, name: str):
+def _axis_magnitudes(axes: _Axes, value: npt.ArrayLike | None, name: str) -> FloatArray | None:
     """Per-axis magnitudes for lspb: the line's share on x, y, z (so every
     position axis blends for the same time), the angular value on the rest."""
     linear, angular = _split_magnitude(value, name)
-    if linear is None:
+    if linear is None or angular is None:
         return None
     d = axes.n_position
     out = np.full(axes.start.size, angular)
@@ -469,7 +481,7 @@ def _axis_magnitudes(axes: _Axes, value, name: str):
     return out
 
 
-def _plan_axes(axes: _Axes, tf, acc, v_max) -> Trajectory:
+def _plan_axes(axes: _Axes, tf: float | None, acc: npt.ArrayLike | None, v_max: npt.ArrayLike | None) -> LSPBTrajectory:
     acc_axes = _axis_magnitudes(axes, acc, "acc")
     v_axes = _axis_magnitudes(axes, v_max, "v_max")
     try:
@@ -504,7 +516,7 @@ def _in_path_terms(exc: InfeasibleTrajectoryError, axes: _Axes) -> InfeasibleTra
     )
 
 
-def _rpy_rates_to_omega(rpy: np.ndarray, rates: np.ndarray) -> np.ndarray:
+def _rpy_rates_to_omega(rpy: FloatArray, rates: FloatArray) -> FloatArray:
     """World angular velocity of R = Rz(yaw) Ry(pitch) Rx(roll) for angle rates."""
     _, pitch, yaw = rpy.T
     droll, dpitch, dyaw = rates.T
@@ -512,7 +524,9 @@ def _rpy_rates_to_omega(rpy: np.ndarray, rates: np.ndarray) -> np.ndarray:
     return np.stack([cy * cp * droll - sy * dpitch, sy * cp * droll + cy * dpitch, -sp * droll + dyaw], axis=1)
 
 
-def _orientation_samples(a: _Endpoint, b: _Endpoint, axes: _Axes, s: Samples, orientation: str):
+def _orientation_samples(
+    a: _Endpoint, b: _Endpoint, axes: _Axes, s: Samples, orientation: str
+) -> tuple[Rotation | None, FloatArray | None, FloatArray | None]:
     d = axes.n_position
     if a.rotation is None:
         return None, None, None
@@ -529,7 +543,9 @@ def _orientation_samples(a: _Endpoint, b: _Endpoint, axes: _Axes, s: Samples, or
     return turn, s.qd[:, d : d + 1] * axis_world, None
 
 
-def _cartesian_samples(a: _Endpoint, b: _Endpoint, axes: _Axes, path: Trajectory, dt: float, orientation: str):
+def _cartesian_samples(
+    a: _Endpoint, b: _Endpoint, axes: _Axes, path: Trajectory, dt: float, orientation: str
+) -> CartesianSamples:
     s = path.sample(dt)
     d = axes.n_position
     rot, omega, rpy = _orientation_samples(a, b, axes, s, orientation)
@@ -537,7 +553,9 @@ def _cartesian_samples(a: _Endpoint, b: _Endpoint, axes: _Axes, path: Trajectory
 
 
 # ----------------------------------------------------------------- IK, qd
-def _track(robot, poses: np.ndarray, q_start: np.ndarray):
+def _track(
+    robot: _Robot, poses: FloatArray, q_start: FloatArray
+) -> tuple[FloatArray, npt.NDArray[np.bool_], list[Any]]:
     """IK at every tick, each warm-started from the tick before."""
     n = poses.shape[0]
     q = np.empty((n, robot.n_joints))
@@ -552,48 +570,55 @@ def _track(robot, poses: np.ndarray, q_start: np.ndarray):
     return q, reached, errors
 
 
-def _joint_velocities(jacobians: np.ndarray, twist: np.ndarray, q: np.ndarray, t: np.ndarray, reached: np.ndarray):
+def _joint_velocities(
+    jacobians: FloatArray, twist: FloatArray, q: FloatArray, t: FloatArray, reached: npt.NDArray[np.bool_]
+) -> FloatArray:
     """qd = J^+ [v; omega] where the arm reaches the path, finite differences elsewhere."""
-    qd = np.einsum("kij,kj->ki", np.linalg.pinv(jacobians), twist)
+    qd: FloatArray = np.einsum("kij,kj->ki", np.linalg.pinv(jacobians), twist)
     if not reached.all() and t.size > 1:
         qd[~reached] = np.gradient(q, t, axis=0)[~reached]
     return qd
 
 
-def _manipulability(jacobians: np.ndarray) -> np.ndarray:
+def _manipulability(jacobians: FloatArray) -> FloatArray:
     gram = np.einsum("kij,klj->kil", jacobians, jacobians)
-    return np.sqrt(np.maximum(np.linalg.det(gram), 0.0))
+    w: FloatArray = np.sqrt(np.maximum(np.linalg.det(gram), 0.0))
+    return w
 
 
-def _hermite(t: np.ndarray, q: np.ndarray, qd: np.ndarray, facts: dict) -> Trajectory:
+def _hermite(t: FloatArray, q: FloatArray, qd: FloatArray) -> HermiteTrajectory:
     """Piecewise cubic through (q, qd) at every tick: position and velocity continuous."""
+    tf = float(t[-1])
     if t.size == 1:  # a zero-length move
         coeffs = np.zeros((1, 4, q.shape[1]))
         coeffs[0, 0] = q[0]
-        return Trajectory._from_parts(np.array([0.0, 0.0]), coeffs, facts)
+        return HermiteTrajectory.construct_fast(np.array([0.0, 0.0]), coeffs, tf=tf, space="cartesian")
     T = np.diff(t)[:, None]
     coeffs = cubic_coefficients(q[:-1], q[1:], qd[:-1], qd[1:], T)
-    return Trajectory._from_parts(t.copy(), coeffs, facts)
+    return HermiteTrajectory.construct_fast(t.copy(), coeffs, tf=tf, space="cartesian")
 
 
-def _joint_samples(trajectory: Trajectory, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> Samples:
+def _joint_samples(trajectory: Trajectory, t: FloatArray, q: FloatArray, qd: FloatArray) -> Samples:
     return Samples(t, q, qd, trajectory.acceleration(t))
 
 
 # ------------------------------------------------------------------ report
-def _tool_positions(robot, q: np.ndarray) -> np.ndarray:
-    tool = np.asarray(robot.fk(q))
+def _tool_positions(robot: _Robot, q: FloatArray) -> FloatArray:
+    tool = np.asarray(robot.fk(q), dtype=float)
     return tool[..., :2] if robot.task == "planar" else tool[..., :3, 3]
 
 
-def _distance_from_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _distance_from_segment(points: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
     ab = b - a
     length2 = float(ab @ ab)
     u = np.zeros(len(points)) if length2 == 0 else np.clip((points - a) @ ab / length2, 0.0, 1.0)
-    return np.linalg.norm(points - (a + u[:, None] * ab), axis=1)
+    distance: FloatArray = np.linalg.norm(points - (a + u[:, None] * ab), axis=1)
+    return distance
 
 
-def _first_velocity_excess(speed: np.ndarray, limits: np.ndarray, t: np.ndarray, valid: np.ndarray):
+def _first_velocity_excess(
+    speed: FloatArray, limits: FloatArray, t: FloatArray, valid: npt.NDArray[np.bool_]
+) -> VelocityExcess | None:
     ratio = np.where(valid[:, None], speed / limits, 0.0)
     over = ratio > 1.0 + _LIMIT_RTOL
     if not over.any():
@@ -603,14 +628,18 @@ def _first_velocity_excess(speed: np.ndarray, limits: np.ndarray, t: np.ndarray,
     return VelocityExcess(k, float(t[k]), j, float(speed[k, j]), float(limits[j]))
 
 
-def _first_exit(reached: np.ndarray, t: np.ndarray, positions: np.ndarray, errors: list):
+def _first_exit(
+    reached: npt.NDArray[np.bool_], t: FloatArray, positions: FloatArray, errors: list[Any]
+) -> WorkspaceExit | None:
     if reached.all():
         return None
     k = int(np.argmin(reached))
     return WorkspaceExit(k, float(t[k]), tuple(positions[k].tolist()), errors[k], int((~reached).sum()))
 
 
-def _first_branch_change(robot, q: np.ndarray, t: np.ndarray, reached: np.ndarray):
+def _first_branch_change(
+    robot: _Robot, q: FloatArray, t: FloatArray, reached: npt.NDArray[np.bool_]
+) -> BranchChange | None:
     label_of = getattr(robot, "branch", None)
     last_label = label_of(q[0]) if label_of else None
     for k in range(1, len(q)):
@@ -625,7 +654,19 @@ def _first_branch_change(robot, q: np.ndarray, t: np.ndarray, reached: np.ndarra
     return None
 
 
-def _report(space, robot, t, q, qd, jacobians, reached, errors, targets, a: _Endpoint, b: _Endpoint) -> PathReport:
+def _report(
+    space: str,
+    robot: _Robot,
+    t: FloatArray,
+    q: FloatArray,
+    qd: FloatArray,
+    jacobians: FloatArray,
+    reached: npt.NDArray[np.bool_],
+    errors: list[Any],
+    targets: FloatArray,
+    a: _Endpoint,
+    b: _Endpoint,
+) -> PathReport:
     speed = np.abs(qd)
     valid = reached if reached.any() else np.ones_like(reached)
     masked = np.where(valid[:, None], speed, -1.0)
@@ -651,17 +692,17 @@ def _report(space, robot, t, q, qd, jacobians, reached, errors, targets, a: _End
 
 # ---------------------------------------------------------------- planners
 def cartesian_line(
-    robot,
-    pose0,
-    pose1,
+    robot: _Robot,
+    pose0: npt.ArrayLike,
+    pose1: npt.ArrayLike,
     *,
-    tf=None,
-    acc=None,
-    v_max=None,
+    tf: float | None = None,
+    acc: npt.ArrayLike | None = None,
+    v_max: npt.ArrayLike | None = None,
     orientation: str = "rpy",
     dt: float = SERVO_PERIOD,
     elbow: str | None = None,
-    q_seed=None,
+    q_seed: npt.ArrayLike | None = None,
 ) -> CartesianPlan:
     """A straight line from ``pose0`` to ``pose1`` planned in Cartesian space.
 
@@ -716,13 +757,13 @@ def cartesian_line(
     q, reached, errors = _track(robot, cart.poses(), q_start)
     jacobians = np.asarray(robot.jacobian(q))
     qd = _joint_velocities(jacobians, cart.twist(), q, cart.t, reached)
-    trajectory = _hermite(cart.t, q, qd, {"tf": float(cart.t[-1]), "space": "cartesian"})
+    trajectory = _hermite(cart.t, q, qd)
     report = _report("cartesian", robot, cart.t, q, qd, jacobians, reached, errors, cart.position, a, b)
     joints = _joint_samples(trajectory, cart.t, q, qd)
     return CartesianPlan(robot, cart, joints, trajectory, report, path=path, axes=axes.names, reached=reached)
 
 
-def _joint_lspb(q_start: np.ndarray, q_end: np.ndarray, tf: float, blend: float) -> Trajectory:
+def _joint_lspb(q_start: FloatArray, q_end: FloatArray, tf: float, blend: float) -> LSPBTrajectory:
     """One LSPB per joint in ``tf`` with blends of ``blend`` seconds (the
     same timing shape as the Cartesian path it is compared with)."""
     dist = np.abs(q_end - q_start)
@@ -730,7 +771,7 @@ def _joint_lspb(q_start: np.ndarray, q_end: np.ndarray, tf: float, blend: float)
     return lspb(q_start, q_end, tf=tf, v_max=cruise)
 
 
-def _fk_samples(robot, s: Samples, jacobians: np.ndarray) -> CartesianSamples:
+def _fk_samples(robot: _Robot, s: Samples, jacobians: FloatArray) -> CartesianSamples:
     tool = np.asarray(robot.fk(s.q))
     twist = np.einsum("kij,kj->ki", jacobians, s.qd)
     grad = np.gradient(twist, s.t, axis=0) if s.t.size > 1 else np.zeros_like(twist)
@@ -741,7 +782,14 @@ def _fk_samples(robot, s: Samples, jacobians: np.ndarray) -> CartesianSamples:
 
 
 def _joint_plan(
-    robot, q_start, q_end, tf: float, blend: float, dt: float, a: _Endpoint, b: _Endpoint
+    robot: _Robot,
+    q_start: FloatArray,
+    q_end: FloatArray,
+    tf: float,
+    blend: float,
+    dt: float,
+    a: _Endpoint,
+    b: _Endpoint,
 ) -> JointSpacePlan:
     # a zero-length move is a standstill
     trajectory = lspb(q_start, q_end, acc=1.0, v_max=1.0) if tf == 0.0 else _joint_lspb(q_start, q_end, tf, blend)
@@ -756,17 +804,17 @@ def _joint_plan(
 
 
 def compare_joint_cartesian(
-    robot,
-    pose0,
-    pose1,
+    robot: _Robot,
+    pose0: npt.ArrayLike,
+    pose1: npt.ArrayLike,
     *,
-    tf=None,
-    acc=None,
-    v_max=None,
+    tf: float | None = None,
+    acc: npt.ArrayLike | None = None,
+    v_max: npt.ArrayLike | None = None,
     orientation: str = "rpy",
     dt: float = SERVO_PERIOD,
     elbow: str | None = None,
-    q_seed=None,
+    q_seed: npt.ArrayLike | None = None,
 ) -> PlanComparison:
     """Plan the same move as a Cartesian straight line and in joint space.
 
@@ -783,6 +831,6 @@ def compare_joint_cartesian(
     a, b = _endpoint(robot, pose0, "pose0"), _endpoint(robot, pose1, "pose1")
     q_start = cart.joints.q[0]
     q_end = np.asarray(robot.ik_endpoint(b.native, q_seed=q_start), dtype=float)
-    blend = float(np.max(cart.path.tb)) if cart.duration > 0 else 0.0
+    blend = float(np.max(cart.path.tb)) if cart.path is not None and cart.duration > 0 else 0.0
     joint = _joint_plan(robot, q_start, q_end, cart.duration, blend, dt, a, b)
     return PlanComparison(cart, joint)

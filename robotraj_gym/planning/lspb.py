@@ -10,11 +10,13 @@ sign follows the direction of motion, as the chapter's ``|acc|`` in eq. 7.6.
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from ..validation import endpoints, positive, positive_per_joint
 from ._pieces import merge_joint_pieces
 from .errors import InfeasibleTrajectoryError, format_pair
-from .trajectory import Trajectory
+from .results import LSPBTrajectory
+from .trajectory import FloatArray
 
 __all__ = ["blend_time", "lspb", "minimum_time"]
 
@@ -24,7 +26,7 @@ _BOUND_RTOL = 1e-12
 _SAME_INSTANT = 1e-12
 
 
-def _raise_acc_too_small(acc, dist, tf, joint, segment=None) -> None:
+def _raise_acc_too_small(acc: float, dist: float, tf: float, joint: int, segment: int | None = None) -> None:
     bound = 4.0 * dist / tf / tf
     asked_s, bound_s = format_pair(acc, bound)
     where = f"joint {joint}" if segment is None else f"joint {joint} in segment {segment}"
@@ -41,8 +43,8 @@ def _raise_acc_too_small(acc, dist, tf, joint, segment=None) -> None:
     )
 
 
-def blend_time(dist: np.ndarray, tf: float, acc: np.ndarray, *, check: bool = True) -> np.ndarray:
-    """Blend time ``tb`` of eq. 7.6 for distances ``|qf - qi|`` and ``|acc|``.
+def blend_time(dist: npt.ArrayLike, tf: float, acc: npt.ArrayLike, *, check: bool = True) -> FloatArray:
+    """Blend time ``tb`` of eq. 7.6 for distances ``abs(qf - qi)`` and magnitudes ``abs(acc)``, per joint.
 
     tb = tf/2 - sqrt(acc^2 tf^2 - 4 acc dist) / (2 acc), computed in the
     equivalent form 2 dist / (acc tf (1 + sqrt(1 - x))), x = 4 dist / (acc tf^2),
@@ -51,6 +53,7 @@ def blend_time(dist: np.ndarray, tf: float, acc: np.ndarray, *, check: bool = Tr
     (``check=False`` is for callers whose tf is feasible by construction and
     only rounding can put x above 1).
     """
+    dist, acc = np.asarray(dist, dtype=float), np.asarray(acc, dtype=float)
     x = (4.0 / tf) * dist / (acc * tf)  # never tf*tf: it underflows for tiny moves
     if check and x.max() > 1.0 + _BOUND_RTOL:
         j = int(np.argmax(x > 1.0 + _BOUND_RTOL))
@@ -58,10 +61,11 @@ def blend_time(dist: np.ndarray, tf: float, acc: np.ndarray, *, check: bool = Tr
     root = np.sqrt(np.maximum(1.0 - x, 0.0))
     root += 1.0
     root *= acc
-    return (2.0 / tf) * dist / root
+    tb: FloatArray = (2.0 / tf) * dist / root
+    return tb
 
 
-def _raise_speed_out_of_range(dist, tf, speed, joint, kind) -> None:
+def _raise_speed_out_of_range(dist: float, tf: float, speed: float, joint: int, kind: str) -> None:
     bound = dist / tf if kind == "minimum" else 2.0 * dist / tf
     asked_s, bound_s = format_pair(speed, bound)
     if kind == "minimum":
@@ -78,8 +82,9 @@ def _raise_speed_out_of_range(dist, tf, speed, joint, kind) -> None:
     )
 
 
-def _blend_from_speed(dist: np.ndarray, tf: float, speed: np.ndarray) -> tuple[np.ndarray, bool | None]:
-    """tb = tf - dist / V for a cruise speed V (shared/REFERENCE.md).
+def _blend_from_speed(dist: FloatArray, tf: float, speed: FloatArray) -> tuple[FloatArray, bool | None]:
+    """tb = tf - dist / V for a cruise speed V: (S1) and (S2) in docs/reference.md,
+    section "Cruise speed to blend time" (``#cruise-speed-to-blend-time``).
 
     Feasible for dist / tf < V <= 2 dist / tf, i.e. tf/2 <= dist/V < tf; a
     joint that does not move stays still whatever V is. Also returns whether
@@ -104,16 +109,18 @@ def _blend_from_speed(dist: np.ndarray, tf: float, speed: np.ndarray) -> tuple[n
     return tb, None
 
 
-def minimum_time(dist: np.ndarray, acc: np.ndarray, speed: np.ndarray) -> np.ndarray:
-    """Shortest duration per joint under |qd| <= speed and |qdd| <= acc.
+def minimum_time(dist: npt.ArrayLike, acc: npt.ArrayLike, speed: npt.ArrayLike) -> FloatArray:
+    """Shortest duration per joint under ``abs(qd) <= speed`` and ``abs(qdd) <= acc``.
 
     Trapezoidal when dist >= speed^2 / acc (tf = dist/speed + speed/acc),
     otherwise triangular (tf = 2 sqrt(dist / acc)).
     """
+    dist, acc, speed = (np.asarray(x, dtype=float) for x in (dist, acc, speed))
     reaches_speed = dist >= speed * speed / acc
     trapezoid = dist / speed + speed / acc
     triangle = 2.0 * np.sqrt(dist / acc)
-    return np.where(reaches_speed, trapezoid, triangle)
+    durations: FloatArray = np.where(reaches_speed, trapezoid, triangle)
+    return durations
 
 
 # Rows: the nine coefficients of eqs. 7.7-7.9 (piece, power) as combinations of
@@ -135,7 +142,9 @@ _LSPB_COEFFS = np.array(
 _LSPB_COEFFS.setflags(write=False)
 
 
-def _lspb_pieces(q0, qf, tf, tb, a) -> tuple[np.ndarray, np.ndarray]:
+def _lspb_pieces(
+    q0: FloatArray, qf: FloatArray, tf: float, tb: FloatArray, a: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """Per-joint breakpoints (4, n) and coefficients (3, 3, n) of eqs. 7.7-7.9."""
     n = q0.size
     breaks = np.empty((4, n))
@@ -148,7 +157,14 @@ def _lspb_pieces(q0, qf, tf, tb, a) -> tuple[np.ndarray, np.ndarray]:
     return breaks, (_LSPB_COEFFS @ basis).reshape(3, 3, n)
 
 
-def lspb(q0, qf, *, tf=None, acc=None, v_max=None) -> Trajectory:
+def lspb(
+    q0: npt.ArrayLike,
+    qf: npt.ArrayLike,
+    *,
+    tf: float | None = None,
+    acc: npt.ArrayLike | None = None,
+    v_max: npt.ArrayLike | None = None,
+) -> LSPBTrajectory:
     """Linear segment with parabolic blends from ``q0`` to ``qf``.
 
     Give exactly two of ``tf``, ``acc``, ``v_max``:
@@ -167,10 +183,11 @@ def lspb(q0, qf, *, tf=None, acc=None, v_max=None) -> Trajectory:
     ``acc`` and ``v_max`` are magnitudes, scalar or per joint. A joint that
     does not move stays still (``tb = v_max = acc = 0``).
 
-    The returned :class:`Trajectory` carries ``tb`` (blend time per joint),
-    ``v_max`` (signed cruise velocity), ``acc`` (signed acceleration of the
-    first blend), ``tf``, and ``blend_intervals`` (``(2, 2, n)``: start and
-    end of both blends of every joint, which plots shade).
+    The returned :class:`~robotraj_gym.planning.LSPBTrajectory` carries
+    ``tb`` (blend time per joint), ``v_max`` (signed cruise velocity),
+    ``acc`` (signed acceleration of the first blend), ``tf``, and
+    ``blend_intervals`` (``(2, 2, n)``: start and end of both blends of every
+    joint, which plots shade).
 
     Raises
     ------
@@ -208,11 +225,14 @@ def lspb(q0, qf, *, tf=None, acc=None, v_max=None) -> Trajectory:
         tb = blend_time(dist, tf, acc_mag, check=False)  # tf >= every joint's own minimum
     a = direction * acc_mag
     breaks, coeffs = _lspb_pieces(q0, qf, tf, tb, a)
-    facts = {"tb": tb, "v_max": coeffs[1, 1], "acc": a, "tf": tf, "blend_intervals": _blends(breaks)}
-    return merge_joint_pieces(breaks, coeffs, facts, shared=shared)
+    cruise = coeffs[1, 1]  # the linear piece's slope
+    merged_breaks, merged_coeffs = merge_joint_pieces(breaks, coeffs, shared=shared)
+    return LSPBTrajectory.construct_fast(
+        merged_breaks, merged_coeffs, tb=tb, v_max=cruise, acc=a, tf=tf, blend_intervals=_blends(breaks)
+    )
 
 
-def _blends(breaks: np.ndarray) -> np.ndarray:
+def _blends(breaks: FloatArray) -> FloatArray:
     """(2, 2, n): [start, end] of the two blends of every joint, for plots.
 
     The per-joint breakpoints are [0, tb, tf - tb, tf], so this is a view.
@@ -220,10 +240,11 @@ def _blends(breaks: np.ndarray) -> np.ndarray:
     return breaks.reshape(2, 2, -1)
 
 
-def _standstill(q0: np.ndarray) -> Trajectory:
+def _standstill(q0: FloatArray) -> LSPBTrajectory:
     """Zero-duration plan for a move of zero length."""
     n = q0.size
     zero = np.zeros(n)
     coeffs = np.stack([q0, zero, zero])[None]
-    facts = {"tb": zero, "v_max": zero, "acc": zero, "tf": 0.0, "blend_intervals": np.zeros((2, 2, n))}
-    return Trajectory._from_parts(np.array([0.0, 0.0]), coeffs, facts)
+    return LSPBTrajectory.construct_fast(
+        np.array([0.0, 0.0]), coeffs, tb=zero, v_max=zero, acc=zero, tf=0.0, blend_intervals=np.zeros((2, 2, n))
+    )

@@ -1,4 +1,4 @@
-"""The one trajectory type every planner returns: a piecewise polynomial in time.
+"""The trajectory type every planner returns: a piecewise polynomial in time.
 
 A :class:`Trajectory` holds breakpoints ``t[0] = 0 < t[1] < ... < t[m]`` and
 coefficients of shape ``(m, k, n_joints)``. On piece ``i`` the position of
@@ -17,6 +17,10 @@ then the powers of local time times the coefficient matrix, for all times
 and joints at once); differentiation shifts coefficients. Planners only
 build coefficients.
 
+Each planner returns a subclass of :class:`Trajectory` that adds its
+results as read-only typed properties (``lspb(...).tb``, see
+:mod:`robotraj_gym.planning.results`); a plain :class:`Trajectory` has none.
+
 Shapes: time runs along axis 0 and joints along the last axis, always. A
 scalar time gives ``(n_joints,)``, an array of N times ``(N, n_joints)``; a
 one-joint trajectory keeps its joint axis (``(N, 1)``).
@@ -28,13 +32,20 @@ import functools
 import math
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
 from ..validation import finite, positive
 
-__all__ = ["SERVO_PERIOD", "Samples", "Trajectory"]
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
+
+__all__ = ["SERVO_PERIOD", "FloatArray", "Samples", "Trajectory"]
+
+#: An array of float64, the type of every array a trajectory holds or returns.
+FloatArray = npt.NDArray[np.float64]
 
 #: The chapter's servo period (section 7.5): setpoints every 5 ms.
 SERVO_PERIOD = 0.005
@@ -50,25 +61,29 @@ class Samples(NamedTuple):
     ``(N, n_joints)``.
     """
 
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
+    t: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
 
 
-def _readonly(arr: np.ndarray) -> np.ndarray:
+_Array = TypeVar("_Array", bound=np.ndarray)
+
+
+def _readonly(arr: _Array) -> _Array:
     arr.setflags(write=False)
     return arr
 
 
 # The evaluator loops over runs of times in one piece (one matrix product
-# each, ~1.3 us) when there are at least this many times per piece on
-# average; otherwise gathering coefficients per time (~85 ns a time) wins.
+# each) when there are at least this many times per piece on average;
+# otherwise gathering coefficients per time wins (one product per run costs
+# about as much as gathering for a dozen times).
 _TIMES_PER_RUN = 12
 
 
 @functools.cache
-def _derivative_operator(k: int, orders: tuple[int, ...]) -> np.ndarray:
+def _derivative_operator(k: int, orders: tuple[int, ...]) -> FloatArray:
     """Matrix ``(k * len(orders), k)`` mapping coefficients to those of derivatives.
 
     ``d/dt sum_j c_j tau^j = sum_j (j+1) c_{j+1} tau^j``: differentiating
@@ -86,17 +101,18 @@ def _derivative_operator(k: int, orders: tuple[int, ...]) -> np.ndarray:
     return _readonly(op.reshape(k * n_orders, k))
 
 
-def derivative_coefficients(coeffs: np.ndarray, orders: tuple[int, ...]) -> np.ndarray:
+def derivative_coefficients(coeffs: FloatArray, orders: tuple[int, ...]) -> FloatArray:
     """Coefficients of the time derivatives ``orders`` side by side: ``(m, k, len(orders) * n)``.
 
     Column block ``i`` holds derivative ``orders[i]``, so one matrix product
     with the powers of tau evaluates all of them at once.
     """
     m, k, n = coeffs.shape
-    return np.matmul(_derivative_operator(k, tuple(orders)), coeffs).reshape(m, k, len(orders) * n)
+    product: FloatArray = np.matmul(_derivative_operator(k, tuple(orders)), coeffs)
+    return product.reshape(m, k, len(orders) * n)
 
 
-def _powers(tau: np.ndarray, k: int) -> np.ndarray:
+def _powers(tau: FloatArray, k: int) -> FloatArray:
     """The matrix ``[1, tau, tau^2, ..., tau^(k-1)]`` of shape ``(N, k)``.
 
     Built row by row in a ``(k, N)`` buffer and returned transposed: writing
@@ -113,6 +129,33 @@ def _powers(tau: np.ndarray, k: int) -> np.ndarray:
     return np.ascontiguousarray(rows.T)
 
 
+def _derivative_order(order: object) -> int:
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
+        raise ValueError(f"order must be a non-negative integer, got {order!r}")
+    return int(order)
+
+
+def _checked_curve(breakpoints: npt.ArrayLike, coefficients: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Breakpoints and coefficients as finite float arrays of the documented shapes, else ``ValueError``."""
+    breaks = finite("breakpoints", breakpoints)
+    coeffs = finite("coefficients", coefficients)
+    if breaks.ndim != 1 or breaks.size < 2:
+        raise ValueError(f"breakpoints must be 1-D with at least 2 entries, got shape {breaks.shape}")
+    if coeffs.ndim != 3 or coeffs.shape[0] != breaks.size - 1 or coeffs.shape[1] < 1 or coeffs.shape[2] < 1:
+        raise ValueError(
+            f"coefficients must have shape (m, k, n_joints) with m = len(breakpoints) - 1 = {breaks.size - 1}, "
+            f"got shape {coeffs.shape}"
+        )
+    if breaks[0] != 0.0:
+        raise ValueError(f"breakpoints must start at 0, got {breaks[0]!r}")
+    if (np.diff(breaks) < 0).any():
+        raise ValueError(f"breakpoints must be non-decreasing, got {breaks.tolist()!r}")
+    return breaks, coeffs
+
+
+_T = TypeVar("_T", bound="Trajectory")
+
+
 class Trajectory:
     """A piecewise polynomial in time for ``n_joints`` joints.
 
@@ -123,77 +166,129 @@ class Trajectory:
     coefficients : array_like, shape (m, k, n_joints)
         Ascending-power coefficients in the local time of each piece (see the
         module docstring).
-    **facts
-        Planner-specific results that ride along read-only, e.g. ``tb`` and
-        ``v_max`` for LSPB. They are reachable as attributes (``traj.tb``) and
-        as the mapping :attr:`facts`.
+
+    Notes
+    -----
+    Both are checked and copied; :meth:`construct_fast` skips that for
+    arrays known to be valid, :meth:`from_ppoly` converts a scipy ``PPoly``.
 
     Outside ``[0, duration]`` the trajectory holds its end state: position
     stays at the boundary value and velocity, acceleration and jerk are zero
     (the arm waits at rest).
+
+    The planners return subclasses (:class:`~robotraj_gym.planning.LSPBTrajectory`,
+    ...) whose read-only properties hold the planner's results. Every method
+    here that builds a new trajectory (:meth:`then`, :meth:`derivative`)
+    returns a plain :class:`Trajectory`: a planner's facts describe the
+    curve it planned, not a derivative or a concatenation of it.
     """
 
-    def __init__(self, breakpoints, coefficients, **facts: Any):
-        breaks = finite("breakpoints", breakpoints)
-        coeffs = finite("coefficients", coefficients)
-        if breaks.ndim != 1 or breaks.size < 2:
-            raise ValueError(f"breakpoints must be 1-D with at least 2 entries, got shape {breaks.shape}")
-        if coeffs.ndim != 3 or coeffs.shape[0] != breaks.size - 1 or coeffs.shape[1] < 1 or coeffs.shape[2] < 1:
-            raise ValueError(
-                f"coefficients must have shape (m, k, n_joints) with m = len(breakpoints) - 1 = {breaks.size - 1}, "
-                f"got shape {coeffs.shape}"
-            )
-        if breaks[0] != 0.0:
-            raise ValueError(f"breakpoints must start at 0, got {breaks[0]!r}")
-        if (np.diff(breaks) < 0).any():
-            raise ValueError(f"breakpoints must be non-decreasing, got {breaks.tolist()!r}")
-        facts = {key: np.array(val) if isinstance(val, np.ndarray) else val for key, val in facts.items()}  # own copies
-        self._init(breaks.copy(), coeffs.copy(), facts)
+    # Names of the planner facts a subclass carries: each is a read-only
+    # property backed by the attribute "_" + name.
+    _FACTS: ClassVar[tuple[str, ...]] = ()
 
-    # Planners call this with arrays they built themselves and know to be valid.
+    _breaks: FloatArray
+    _coeffs: FloatArray
+    _inner: FloatArray
+    _duration: float
+    _deriv_cache: dict[tuple[int, ...], FloatArray]
+
+    def __init__(self, breakpoints: npt.ArrayLike, coefficients: npt.ArrayLike) -> None:
+        breaks, coeffs = _checked_curve(breakpoints, coefficients)
+        self._set_curve(breaks.copy(), coeffs.copy())
+
     @classmethod
-    def _from_parts(cls, breaks: np.ndarray, coeffs: np.ndarray, facts: Mapping[str, Any] | None = None) -> Trajectory:
+    def construct_fast(cls: type[_T], breakpoints: FloatArray, coefficients: FloatArray, **facts: object) -> _T:
+        """A trajectory of arrays the caller vouches for: nothing is checked or copied.
+
+        The idea of scipy's ``PPoly.construct_fast``, for code (the planners)
+        that builds valid arrays itself. ``breakpoints`` must be float64 of
+        shape ``(m+1,)``, start at 0 and not decrease, ``coefficients`` finite
+        float64 of shape ``(m, k, n_joints)``; arrays that are not give wrong
+        values or errors later, not an error here. The arrays become the
+        trajectory's own and are made read-only, so pass arrays nobody
+        changes afterwards. Use the constructor for anything else.
+
+        A subclass takes its planner facts as keywords, all of them (the names
+        are the one thing checked: ``TypeError`` names the missing or unknown
+        ones); a plain :class:`Trajectory` takes none.
+        """
         self = cls.__new__(cls)
-        self._init(breaks, coeffs, dict(facts) if facts else {})
+        self._set_curve(breakpoints, coefficients)
+        self._check_fact_names(facts)
+        self._set_facts(facts)
         return self
 
-    def _init(self, breaks: np.ndarray, coeffs: np.ndarray, facts: Mapping[str, Any]) -> None:
+    @staticmethod
+    def from_ppoly(ppoly: PPoly) -> Trajectory:
+        """The curve of a :class:`scipy.interpolate.PPoly` as a plain :class:`Trajectory`.
+
+        ``ppoly.x`` becomes the breakpoints (it must start at 0 and increase)
+        and ``ppoly.c`` (descending powers, shape ``(k, m)`` for one joint or
+        ``(k, m, n_joints)``) the coefficients; both are checked like the
+        constructor's input. scipy's ``extrapolate`` is not kept: outside
+        ``[0, duration]`` a Trajectory holds its end state. Inverse of
+        :meth:`to_ppoly`.
+        """
+        from scipy.interpolate import PPoly  # lazy: a caller with a PPoly has already paid for the import
+
+        if not isinstance(ppoly, PPoly):
+            raise TypeError(f"from_ppoly() expects a scipy.interpolate.PPoly, got {type(ppoly).__name__}")
+        c = np.asarray(ppoly.c)
+        if np.iscomplexobj(c):
+            raise ValueError("from_ppoly() needs real coefficients, got a complex PPoly")
+        if c.ndim == 2:
+            c = c[:, :, None]
+        if c.ndim != 3:
+            raise ValueError(
+                f"from_ppoly() needs a PPoly of scalars or 1-D values (c of shape (k, m) or (k, m, n_joints)), "
+                f"got c of shape {c.shape}"
+            )
+        return Trajectory(ppoly.x, np.transpose(c[::-1], (1, 0, 2)))
+
+    def _set_curve(self, breaks: FloatArray, coeffs: FloatArray) -> None:
         self._breaks = _readonly(breaks)
         self._coeffs = _readonly(coeffs)
         self._inner = breaks[1:-1]
         self._duration = float(breaks[-1])
-        for value in facts.values():
+        self._deriv_cache = {}
+
+    def _check_fact_names(self, facts: Mapping[str, object]) -> None:
+        if facts.keys() == set(self._FACTS):
+            return
+        missing = [name for name in self._FACTS if name not in facts]
+        unknown = [name for name in facts if name not in self._FACTS]
+        problems = [
+            f"{what}: {', '.join(names)}" for what, names in (("missing", missing), ("unknown", unknown)) if names
+        ]
+        raise TypeError(
+            f"{type(self).__name__} takes the facts ({', '.join(self._FACTS) or 'none'}); {'; '.join(problems)}"
+        )
+
+    def _set_facts(self, facts: Mapping[str, object]) -> None:
+        """Store facts as the attributes behind their properties, arrays read-only."""
+        for name, value in facts.items():
             if type(value) is np.ndarray:
                 value.setflags(write=False)
-        self._facts = MappingProxyType(facts)
-        self._deriv_cache: dict[tuple[int, ...], np.ndarray] = {}
+            setattr(self, "_" + name, value)
 
-    # ------------------------------------------------------------------ facts
-    def __getattr__(self, name: str) -> Any:
-        # Only called when normal lookup fails; private names never are facts
-        # (this also keeps copy/pickle from recursing before _facts exists).
-        if name.startswith("_"):
-            raise AttributeError(name)
-        try:
-            return self._facts[name]
-        except KeyError:
-            known = ", ".join(self._facts) or "none"
-            raise AttributeError(f"Trajectory has no attribute {name!r} (planner facts: {known})") from None
+    def __getstate__(self) -> dict[str, Any]:
+        return {"breaks": self._breaks, "coeffs": self._coeffs, "facts": dict(self.facts)}
 
-    def __dir__(self):
-        return sorted(set(super().__dir__()) | set(self._facts))
-
-    def __getstate__(self):
-        return {"breaks": self._breaks, "coeffs": self._coeffs, "facts": dict(self._facts)}
-
-    def __setstate__(self, state):
+    def __setstate__(self, state: Mapping[str, Any]) -> None:
+        self._set_curve(np.array(state["breaks"]), np.array(state["coeffs"]))
         facts = {key: np.array(val) if isinstance(val, np.ndarray) else val for key, val in state["facts"].items()}
-        self._init(np.array(state["breaks"]), np.array(state["coeffs"]), facts)
+        self._check_fact_names(facts)
+        self._set_facts(facts)
 
     @property
     def facts(self) -> Mapping[str, Any]:
-        """Read-only mapping of the planner's results (blend times, ...)."""
-        return self._facts
+        """The planner's facts by name, read-only: the values of the typed properties.
+
+        For code that handles every planner's result alike (``traj.facts.get("blend_intervals")``);
+        ``traj.facts["tb"] is traj.tb``. Empty for a plain :class:`Trajectory`.
+        """
+        return MappingProxyType({name: getattr(self, name) for name in self._FACTS})
 
     # ------------------------------------------------------------- structure
     @property
@@ -202,38 +297,32 @@ class Trajectory:
 
     @property
     def n_joints(self) -> int:
-        return self._coeffs.shape[2]
+        return int(self._coeffs.shape[2])
 
     @property
-    def breakpoints(self) -> np.ndarray:
+    def breakpoints(self) -> FloatArray:
         return self._breaks
 
     @property
-    def coefficients(self) -> np.ndarray:
+    def coefficients(self) -> FloatArray:
         return self._coeffs
 
     @property
     def degree(self) -> int:
-        return self._coeffs.shape[1] - 1
+        return int(self._coeffs.shape[1]) - 1
 
     @property
     def n_pieces(self) -> int:
-        return self._coeffs.shape[0]
+        return int(self._coeffs.shape[0])
 
     def __repr__(self) -> str:
-        facts = f", facts=[{', '.join(self._facts)}]" if self._facts else ""
         return (
-            f"Trajectory(duration={self._duration:.6g}, n_joints={self.n_joints}, "
-            f"pieces={self.n_pieces}, degree={self.degree}{facts})"
+            f"{type(self).__name__}(duration={self._duration:.6g}, n_joints={self.n_joints}, "
+            f"pieces={self.n_pieces}, degree={self.degree})"
         )
 
     # ------------------------------------------------------------ evaluation
-    def _derivatives(self, orders: tuple[int, ...]) -> np.ndarray:
-        if orders not in self._deriv_cache:
-            self._deriv_cache[orders] = derivative_coefficients(self._coeffs, orders)
-        return self._deriv_cache[orders]
-
-    def _evaluate(self, t: np.ndarray, orders: tuple[int, ...], *, ascending: bool = False) -> np.ndarray:
+    def _evaluate(self, t: FloatArray, orders: tuple[int, ...], *, ascending: bool = False) -> FloatArray:
         """The evaluator: derivatives ``orders`` at times ``t`` in [0, duration].
 
         ``searchsorted`` finds each time's piece; the powers of its local time
@@ -251,7 +340,8 @@ class Trajectory:
             coeffs = self._deriv_cache[orders] = derivative_coefficients(self._coeffs, orders)
         m, k, width = coeffs.shape
         if m == 1:
-            return np.matmul(_powers(t, k), coeffs[0])
+            single: FloatArray = np.matmul(_powers(t, k), coeffs[0])
+            return single
         piece = self._inner.searchsorted(t, side="right")
         tau = t - self._breaks[piece]
         if t.size < _TIMES_PER_RUN * m or not (ascending or (t[1:] >= t[:-1]).all()):
@@ -265,43 +355,42 @@ class Trajectory:
             lo = hi
         return out
 
-    def evaluate(self, t, order: int = 0) -> np.ndarray:
+    def evaluate(self, t: npt.ArrayLike, order: int = 0) -> FloatArray:
         """The ``order``-th derivative at times ``t`` (scalar or array).
 
         Returns ``(n_joints,)`` for a scalar ``t`` and ``(*t.shape, n_joints)``
         otherwise. Times outside ``[0, duration]`` hold the end state.
         """
-        if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 0:
-            raise ValueError(f"order must be a non-negative integer, got {order!r}")
+        order = _derivative_order(order)
         times = finite("t", t)
         flat = times.reshape(-1)
-        values = self._evaluate(np.clip(flat, 0.0, self._duration), (int(order),))
+        values = self._evaluate(np.clip(flat, 0.0, self._duration), (order,))
         if order > 0:
             outside = (flat < 0.0) | (flat > self._duration)
             if outside.any():
                 values[outside] = 0.0
         return values.reshape((*times.shape, self.n_joints))
 
-    def position(self, t) -> np.ndarray:
+    def position(self, t: npt.ArrayLike) -> FloatArray:
         return self.evaluate(t, 0)
 
-    def velocity(self, t) -> np.ndarray:
+    def velocity(self, t: npt.ArrayLike) -> FloatArray:
         return self.evaluate(t, 1)
 
-    def acceleration(self, t) -> np.ndarray:
+    def acceleration(self, t: npt.ArrayLike) -> FloatArray:
         return self.evaluate(t, 2)
 
-    def jerk(self, t) -> np.ndarray:
+    def jerk(self, t: npt.ArrayLike) -> FloatArray:
         return self.evaluate(t, 3)
 
-    def sample_times(self, dt: float = SERVO_PERIOD) -> np.ndarray:
+    def sample_times(self, dt: float = SERVO_PERIOD) -> FloatArray:
         """The servo grid ``0, dt, 2 dt, ...`` ending exactly at ``duration``."""
         dt = positive("dt", dt)
         steps = int(self._duration / dt + _TIME_EPS)
         grid = _servo_grid(steps, dt)
         if self._duration - grid[-1] > _TIME_EPS * max(dt, self._duration):
             return np.append(grid, self._duration)
-        times = grid.copy()
+        times: FloatArray = grid.copy()
         times[-1] = self._duration
         return times
 
@@ -315,6 +404,21 @@ class Trajectory:
         values = self._evaluate(times, (0, 1, 2), ascending=True)
         return Samples(times, values[:, :n], values[:, n : 2 * n], values[:, 2 * n :])
 
+    # ------------------------------------------------------------ derivation
+    def derivative(self, n: int = 1) -> Trajectory:
+        """The ``n``-th time derivative as a plain :class:`Trajectory` (degree lower by ``n``).
+
+        On ``[0, duration]`` its :meth:`position` is this trajectory's
+        ``evaluate(t, n)`` (``derivative().position`` is :meth:`velocity`).
+        Outside that range it holds its end value, like every Trajectory,
+        where this trajectory's derivative is zero; the two agree there only
+        when the motion ends at rest. ``n = 0`` gives the same curve.
+        """
+        order = _derivative_order(n)
+        keep = max(self._coeffs.shape[1] - order, 1)  # a constant of zeros past the degree, as scipy's
+        coeffs = np.ascontiguousarray(derivative_coefficients(self._coeffs, (order,))[:, :keep])
+        return Trajectory.construct_fast(self._breaks, coeffs)
+
     # ------------------------------------------------------------ composition
     def then(self, other: Trajectory, *, tol: float = 1e-9) -> Trajectory:
         """This trajectory followed by ``other`` (shifted to start at our end).
@@ -323,6 +427,10 @@ class Trajectory:
         ``tol`` relative to the magnitude), since a jump there would need
         infinite velocity or acceleration; ``ValueError`` says by how much it
         is not.
+
+        The result is a plain :class:`Trajectory`, whatever planners made the
+        two parts: their facts (blend times, via times, ...) describe each
+        part on its own clock, not the chain. Keep the parts to read them.
         """
         if not isinstance(other, Trajectory):
             raise TypeError(f"then() expects a Trajectory, got {type(other).__name__}")
@@ -332,7 +440,7 @@ class Trajectory:
         k = max(self._coeffs.shape[1], other._coeffs.shape[1])
         coeffs = np.concatenate([_pad_degree(self._coeffs, k), _pad_degree(other._coeffs, k)])
         breaks = np.concatenate([self._breaks, other._breaks[1:] + self._duration])
-        return Trajectory._from_parts(breaks, coeffs)
+        return Trajectory.construct_fast(breaks, coeffs)
 
     def _check_junction(self, other: Trajectory, tol: float) -> None:
         n = self.n_joints
@@ -349,21 +457,19 @@ class Trajectory:
                     f"(gap {gap[j]:.3g}) at t = {self._duration:.6g}"
                 )
 
-    def to_ppoly(self):
+    def to_ppoly(self) -> PPoly:
         """The same curve as a :class:`scipy.interpolate.PPoly` (descending powers)."""
-        from scipy.interpolate import (
-            PPoly,
-        )  # lazy: scipy.interpolate is slow to import and only this converter needs it
+        from scipy.interpolate import PPoly  # lazy: scipy.interpolate is slow to import and only the converters need it
 
         c = np.transpose(self._coeffs[:, ::-1, :], (1, 0, 2))
         return PPoly(c, self._breaks, extrapolate=False)
 
 
-def _horner_gathered(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
+def _horner_gathered(coeffs: FloatArray, tau: FloatArray) -> FloatArray:
     """Horner's rule on per-time coefficients ``(N, k, w)``: ``(N, w)``."""
     k = coeffs.shape[1]
     tau = tau[:, None]
-    out = coeffs[:, k - 1].copy()
+    out: FloatArray = coeffs[:, k - 1].copy()
     for j in range(k - 2, -1, -1):
         out *= tau
         out += coeffs[:, j]
@@ -371,7 +477,7 @@ def _horner_gathered(coeffs: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=256)
-def _servo_grid(steps: int, dt: float) -> np.ndarray:
+def _servo_grid(steps: int, dt: float) -> FloatArray:
     """0, dt, ..., steps * dt (read-only, shared): most plans in a run share
     their servo period and often their length, so the grid is made once."""
     grid = np.arange(steps + 1, dtype=float)
@@ -380,12 +486,12 @@ def _servo_grid(steps: int, dt: float) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=64)
-def _piece_numbers(m: int) -> np.ndarray:
+def _piece_numbers(m: int) -> npt.NDArray[np.intp]:
     """1 .. m: searched in the sorted piece indices they give where each run ends."""
-    return _readonly(np.arange(1, m + 1))
+    return _readonly(np.arange(1, m + 1, dtype=np.intp))
 
 
-def _pad_degree(coeffs: np.ndarray, k: int) -> np.ndarray:
+def _pad_degree(coeffs: FloatArray, k: int) -> FloatArray:
     if coeffs.shape[1] == k:
         return coeffs
     pad = np.zeros((coeffs.shape[0], k - coeffs.shape[1], coeffs.shape[2]))

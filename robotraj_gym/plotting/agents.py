@@ -34,7 +34,7 @@ def plot_learning_curve(rows: Sequence[dict], title: str) -> Figure:
     twin.plot(steps, [r["mean_return"] for r in rows], color="C0", alpha=0.6, label="mean return")
     twin.set_ylabel("mean return")
     lines = ax.get_lines() + twin.get_lines()
-    ax.legend(lines, [line.get_label() for line in lines], loc="lower right")
+    ax.legend(lines, [str(line.get_label()) for line in lines], loc="lower right")
     ax.set_title(title)
     return fig
 

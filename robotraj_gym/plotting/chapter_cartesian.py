@@ -51,8 +51,8 @@ def fig_7_1() -> Figure:
     ticks = np.linspace(0.0, tf, 9)[1:-1]
     fig = Figure(figsize=(7.0, 5.2), layout="constrained")
     ax = fig.subplots()
-    for (_, *a), (_, *b) in itertools.pairwise(points):
-        a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    for (_, *start), (_, *end) in itertools.pairwise(points):
+        a, b = np.array(start, dtype=float), np.array(end, dtype=float)
         ax.plot([a[0], b[0]], [a[1], b[1]], color="0.6", lw=1, ls="--")
         for s in fraction.position(ticks)[:, 0]:
             x, y, phi = a + s * (b - a)
@@ -131,7 +131,10 @@ def _mark_hazard(ax, comparison: PlanComparison) -> None:
     report = comparison.cartesian.report
     t = comparison.cartesian.joints.t
     if report.workspace_exit is not None:
-        unreachable = ~comparison.cartesian.reached
+        reached = comparison.cartesian.reached
+        if reached is None:
+            raise ValueError("a Cartesian plan that leaves the workspace must say which ticks IK reached (reached)")
+        unreachable = ~reached
         ax.fill_between(t, 0, 1, where=unreachable, transform=ax.get_xaxis_transform(), color="0.5", alpha=0.2, lw=0)
     elif report.branch_change is not None:
         ax.axvline(report.branch_change.time, color="k", ls="-.", lw=1)

@@ -75,8 +75,11 @@ def plot_trajectory(
     quantities : sequence of str
         Subset and order of ``"position"``, ``"velocity"``, ``"acceleration"``.
 
-    Returns a :class:`matplotlib.figure.Figure` (no pyplot state is touched,
-    so this works headless and inside notebooks alike).
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A new figure; no pyplot state is touched, so this works headless and
+        inside notebooks alike.
     """
     joints = list(range(traj.n_joints)) if joints is None else list(joints)
     labels = [f"θ{j + 1}" for j in joints] if labels is None else list(labels)

@@ -6,11 +6,15 @@ import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy import stats
 
 from .config import TEST_SEED_BASE
+
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 __all__ = ["Episode", "Evaluation", "Metric", "held_out_seeds", "run_episodes", "summarise", "wilson_interval"]
 
@@ -108,7 +112,7 @@ def _rate(flags: Sequence[bool]) -> Metric:
 
 
 def run_episodes(
-    make_env: Callable[[], object], policy: Policy, seeds: Sequence[int], max_steps: int = 1000
+    make_env: Callable[[], gym.Env[Any, Any]], policy: Policy, seeds: Sequence[int], max_steps: int = 1000
 ) -> list[Episode]:
     """Play one episode per seed; ``make_env`` builds one env that is reused."""
     env = make_env()
@@ -116,7 +120,8 @@ def run_episodes(
     try:
         for seed in seeds:
             obs, _ = env.reset(seed=int(seed))
-            total, steps, info, done = 0.0, 0, {}, False
+            info: dict[str, Any] = {}
+            total, steps, done = 0.0, 0, False
             while not done and steps < max_steps:
                 obs, reward, terminated, truncated, info = env.step(policy(obs, env.unwrapped))
                 total += float(reward)

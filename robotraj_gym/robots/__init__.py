@@ -37,9 +37,19 @@ held position), and the 2R's generated URDF names its joints ``joint1``,
 ``joint2`` and its tool link ``tool``.
 """
 
+from typing import TYPE_CHECKING
+
 from ._protocol import IKStep, Robot
 from .errors import IKError, WorkspaceError
 from .planar2r import Planar2R
+
+if TYPE_CHECKING:  # the type checker sees the lazy names below as what they are
+    from .urdf_arm import ARMS, ORIENTATION_TOL, POSITION_TOL, UrdfArm, load_arm, pose
+
+    def _implements_robot(model: Planar2R | UrdfArm) -> Robot:
+        """Never called: mypy checks here that both models implement the interface."""
+        return model
+
 
 # The URDF arms need PyBullet, which announces itself on stderr when
 # imported: load it only when one of them is asked for, so the 2R (and the
@@ -47,7 +57,7 @@ from .planar2r import Planar2R
 _URDF_NAMES = ("ARMS", "ORIENTATION_TOL", "POSITION_TOL", "UrdfArm", "load_arm", "pose")
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> object:
     if name in _URDF_NAMES:
         from . import urdf_arm  # lazy: the URDF arms load PyBullet; the 2R does not need it
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+import os
+from pathlib import Path
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["IKStep", "Robot"]
 
@@ -18,33 +21,52 @@ class IKStep(NamedTuple):
     (position error in m, orientation error in rad) for URDF arms.
     """
 
-    q: np.ndarray
+    q: NDArray[np.float64]
     reached: bool
-    error: Any
+    error: float | tuple[float, float]
 
 
 @runtime_checkable
 class Robot(Protocol):
-    """What :func:`robotraj_gym.planning.cartesian_line` and the simulator use."""
+    """What :func:`robotraj_gym.planning.cartesian_line` and the simulator use.
 
-    task: str
-    n_joints: int
-    joint_names: tuple
-    joint_limits: np.ndarray
-    velocity_limits: np.ndarray
-    effort_limits: np.ndarray
-    home: np.ndarray
+    The data members are read-only here: a model may hold them as class
+    attributes, instance attributes or properties.
+    """
 
-    def fk(self, q): ...
+    @property
+    def task(self) -> str: ...
 
-    def jacobian(self, q): ...
+    @property
+    def n_joints(self) -> int: ...
 
-    def manipulability(self, q): ...
+    @property
+    def joint_names(self) -> tuple[str, ...]: ...
 
-    def is_singular(self, q, tol=...): ...
+    @property
+    def joint_limits(self) -> NDArray[np.float64]: ...
 
-    def ik_endpoint(self, pose, *, q_seed=None, elbow=None) -> np.ndarray: ...
+    @property
+    def velocity_limits(self) -> NDArray[np.float64]: ...
 
-    def ik_track(self, pose, q_seed) -> IKStep: ...
+    @property
+    def effort_limits(self) -> NDArray[np.float64]: ...
 
-    def urdf(self, path=None): ...
+    @property
+    def home(self) -> NDArray[np.float64]: ...
+
+    def fk(self, q: ArrayLike) -> NDArray[np.float64]: ...
+
+    def jacobian(self, q: ArrayLike) -> NDArray[np.float64]: ...
+
+    def manipulability(self, q: ArrayLike) -> float | NDArray[np.float64]: ...
+
+    def is_singular(self, q: ArrayLike, tol: float = ...) -> bool | NDArray[np.bool_]: ...
+
+    def ik_endpoint(
+        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None
+    ) -> NDArray[np.float64]: ...
+
+    def ik_track(self, pose: ArrayLike, q_seed: ArrayLike) -> IKStep: ...
+
+    def urdf(self, path: str | os.PathLike[str] | None = None) -> Path: ...

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["IKError", "WorkspaceError"]
 
@@ -25,15 +26,25 @@ class WorkspaceError(ValueError):
         The target position that failed.
     """
 
-    def __init__(self, message: str, *, distance: float, inner_radius: float, outer_radius: float, target=None):
+    def __init__(
+        self,
+        message: str,
+        *,
+        distance: float,
+        inner_radius: float,
+        outer_radius: float,
+        target: ArrayLike | None = None,
+    ) -> None:
         super().__init__(message)
         self.distance = float(distance)
         self.inner_radius = float(inner_radius)
         self.outer_radius = float(outer_radius)
-        self.target = None if target is None else np.array(target, dtype=float)
+        self.target: NDArray[np.float64] | None = None if target is None else np.array(target, dtype=float)
 
     @classmethod
-    def outside(cls, target, distance: float, inner: float, outer: float, what: str = "target") -> WorkspaceError:
+    def outside(
+        cls, target: ArrayLike, distance: float, inner: float, outer: float, what: str = "target"
+    ) -> WorkspaceError:
         """The standard message for a point outside ``inner <= r <= outer``."""
         side = f"inside the inner radius {inner:.6g}" if distance < inner else f"beyond the reach {outer:.6g}"
         coords = ", ".join(f"{x:.6g}" for x in np.ravel(target))
@@ -61,11 +72,13 @@ class IKError(ValueError):
         want a best effort.
     """
 
-    def __init__(self, message: str, *, position_error: float, orientation_error: float, q=None):
+    def __init__(
+        self, message: str, *, position_error: float, orientation_error: float, q: ArrayLike | None = None
+    ) -> None:
         super().__init__(message)
         self.position_error = float(position_error)
         self.orientation_error = float(orientation_error)
-        self.q = None if q is None else np.array(q, dtype=float)
+        self.q: NDArray[np.float64] | None = None if q is None else np.array(q, dtype=float)
 
     @property
     def residual(self) -> tuple[float, float]:

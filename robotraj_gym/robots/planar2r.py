@@ -21,10 +21,13 @@ point), so planners plan positions only and :meth:`fk` reports ``phi``.
 from __future__ import annotations
 
 import math
+import os
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ..validation import choice, positive, positive_per_joint, stack_of
 from ._protocol import IKStep
@@ -44,11 +47,11 @@ _TWO_PI = 2.0 * math.pi
 LINK_WIDTH = 0.04
 
 
-def _as_q(q) -> np.ndarray:
+def _as_q(q: ArrayLike) -> NDArray[np.float64]:
     return stack_of("q", q, 2, hint="one value for each of the two joints")
 
 
-def _as_xy(xy, name: str = "xy") -> np.ndarray:
+def _as_xy(xy: ArrayLike, name: str = "xy") -> NDArray[np.float64]:
     return stack_of(
         name,
         xy,
@@ -58,11 +61,11 @@ def _as_xy(xy, name: str = "xy") -> np.ndarray:
     )
 
 
-def _check_elbow(elbow) -> None:
+def _check_elbow(elbow: object) -> None:
     choice("elbow", elbow, _BRANCHES)
 
 
-def _limits_array(joint_limits) -> np.ndarray:
+def _limits_array(joint_limits: ArrayLike | None) -> NDArray[np.float64]:
     if joint_limits is None:
         return np.array([[-np.inf, np.inf], [-np.inf, np.inf]])
     arr = np.asarray(joint_limits, dtype=float)
@@ -73,8 +76,9 @@ def _limits_array(joint_limits) -> np.ndarray:
     return arr
 
 
-def _positive_pair(value, name: str) -> np.ndarray:
-    return positive_per_joint(name, value, 2).copy()
+def _positive_pair(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    pair: NDArray[np.float64] = positive_per_joint(name, value, 2).copy()
+    return pair
 
 
 class Planar2R:
@@ -97,6 +101,8 @@ class Planar2R:
         about its centre (mid-link) is ``m (l^2 + w^2) / 12`` about y and z
         and ``m w^2 / 6`` about its own axis.
 
+    Notes
+    -----
     The common robot interface (see :mod:`robotraj_gym.robots`) is
     implemented with ``task = "planar"``: a pose is ``(x, y)``.
     """
@@ -110,12 +116,12 @@ class Planar2R:
         self,
         l1: float = 1.0,
         l2: float = 1.0,
-        joint_limits=None,
+        joint_limits: ArrayLike | None = None,
         *,
-        velocity_limits=3.0,
-        effort_limits=20.0,
-        link_masses=(1.0, 1.0),
-    ):
+        velocity_limits: ArrayLike = 3.0,
+        effort_limits: ArrayLike = 20.0,
+        link_masses: ArrayLike = (1.0, 1.0),
+    ) -> None:
         for name, length in (("l1", l1), ("l2", l2)):
             positive(name, length, what="a link length")
         self.l1 = float(l1)
@@ -144,25 +150,26 @@ class Planar2R:
         return self.l1 + self.l2
 
     @property
-    def home(self) -> np.ndarray:
+    def home(self) -> NDArray[np.float64]:
         """A non-singular rest configuration (0, pi/2), moved inside the limits."""
         lo, hi = self.joint_limits.T
-        return np.clip(np.array([0.0, 0.5 * math.pi]), lo, hi)
+        q: NDArray[np.float64] = np.clip(np.array([0.0, 0.5 * math.pi]), lo, hi)
+        return q
 
-    def in_workspace(self, xy) -> np.ndarray:
+    def in_workspace(self, xy: ArrayLike) -> NDArray[np.bool_]:
         """True where ``xy`` lies in the reachable annulus (joint limits ignored)."""
-        r = np.linalg.norm(_as_xy(xy), axis=-1)
+        r: NDArray[np.float64] = np.linalg.norm(_as_xy(xy), axis=-1)
         tol = _BOUNDARY_RTOL * self.outer_radius
         return (r >= self.inner_radius - tol) & (r <= self.outer_radius + tol)
 
-    def _require_reachable(self, xy: np.ndarray, what: str = "target") -> None:
+    def _require_reachable(self, xy: NDArray[np.float64], what: str = "target") -> None:
         inside = np.reshape(self.in_workspace(xy), -1)
         if not inside.all():
             point = np.reshape(xy, (-1, 2))[int(np.argmin(inside))]
             raise WorkspaceError.outside(point, float(np.hypot(*point)), self.inner_radius, self.outer_radius, what)
 
     # ----------------------------------------------------------- kinematics
-    def fk(self, q) -> np.ndarray:
+    def fk(self, q: ArrayLike) -> NDArray[np.float64]:
         """Tool ``(x, y, phi)`` for configurations ``q`` of shape (2,) or (..., 2).
 
         ``phi = q1 + q2`` is not wrapped, so it is continuous along a motion.
@@ -173,7 +180,7 @@ class Planar2R:
         y = self.l1 * np.sin(q1) + self.l2 * np.sin(q12)
         return np.stack([x, y, q12], axis=-1)
 
-    def ik(self, xy, elbow: str = "up") -> np.ndarray:
+    def ik(self, xy: ArrayLike, elbow: str = "up") -> NDArray[np.float64]:
         """Joint angles that put the tool at ``xy`` on the chosen branch.
 
         Closed form: ``cos q2 = (r^2 - l1^2 - l2^2) / (2 l1 l2)`` with
@@ -185,11 +192,11 @@ class Planar2R:
         annulus.
         """
         _check_elbow(elbow)
-        xy = _as_xy(xy)
-        self._require_reachable(xy)
-        return self._ik_branch(xy, elbow)
+        points = _as_xy(xy)
+        self._require_reachable(points)
+        return self._ik_branch(points, elbow)
 
-    def _ik_branch(self, xy: np.ndarray, elbow: str) -> np.ndarray:
+    def _ik_branch(self, xy: NDArray[np.float64], elbow: str) -> NDArray[np.float64]:
         x, y = xy[..., 0], xy[..., 1]
         c2 = (x * x + y * y - self.l1**2 - self.l2**2) / (2.0 * self.l1 * self.l2)
         c2 = np.clip(c2, -1.0, 1.0)  # points on the boundary within rounding
@@ -202,28 +209,27 @@ class Planar2R:
         q1 = np.where(q1 == -math.pi, math.pi, q1)
         return np.stack([q1, q2], axis=-1)
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """The 2 x 2 Jacobian d(x, y)/d(q1, q2), shape (2, 2) or (..., 2, 2)."""
-        q = _as_q(q)
-        q1, q12 = q[..., 0], q[..., 0] + q[..., 1]
+        qs = _as_q(q)
+        q1, q12 = qs[..., 0], qs[..., 0] + qs[..., 1]
         s1, c1, s12, c12 = np.sin(q1), np.cos(q1), np.sin(q12), np.cos(q12)
         row_x = np.stack([-self.l1 * s1 - self.l2 * s12, -self.l2 * s12], axis=-1)
         row_y = np.stack([self.l1 * c1 + self.l2 * c12, self.l2 * c12], axis=-1)
         return np.stack([row_x, row_y], axis=-2)
 
-    def manipulability(self, q) -> np.ndarray | float:
+    def manipulability(self, q: ArrayLike) -> NDArray[np.float64] | float:
         """``|det J| = l1 l2 |sin q2|``: zero when stretched or folded."""
-        q = _as_q(q)
-        w = self.l1 * self.l2 * np.abs(np.sin(q[..., 1]))
+        w = self.l1 * self.l2 * np.abs(np.sin(_as_q(q)[..., 1]))
         return float(w) if w.ndim == 0 else w
 
-    def is_singular(self, q, tol: float = 1e-6):
+    def is_singular(self, q: ArrayLike, tol: float = 1e-6) -> bool | NDArray[np.bool_]:
         """True where ``|det J| <= tol``."""
         w = np.asarray(self.manipulability(q))
         out = w <= tol
         return bool(out) if out.ndim == 0 else out
 
-    def branch(self, q) -> str | None:
+    def branch(self, q: ArrayLike) -> str | None:
         """ "up" (sin q2 < 0), "down" (sin q2 > 0), or None on a singularity."""
         s2 = math.sin(float(_as_q(q)[1]))
         if abs(s2) <= _SINGULAR_SIN:
@@ -231,7 +237,9 @@ class Planar2R:
         return "up" if s2 < 0 else "down"
 
     # ---------------------------------------------- IK with limits and seeds
-    def _shift_into_limits(self, q: np.ndarray, seed: np.ndarray | None) -> np.ndarray | None:
+    def _shift_into_limits(
+        self, q: NDArray[np.float64], seed: NDArray[np.float64] | None
+    ) -> NDArray[np.float64] | None:
         """``q + 2 pi k`` per joint inside the limits and nearest the seed
         (nearest ``q`` itself without one); None when no shift fits."""
         out = np.empty(2)
@@ -246,15 +254,19 @@ class Planar2R:
             out[j] = q[j] + _TWO_PI * min(max(k, k_low), k_high)
         return out
 
-    def _candidates(self, xy: np.ndarray, branches, seed) -> list[tuple[str, np.ndarray]]:
-        found = []
+    def _candidates(
+        self, xy: NDArray[np.float64], branches: Iterable[str], seed: NDArray[np.float64] | None
+    ) -> list[tuple[str, NDArray[np.float64]]]:
+        found: list[tuple[str, NDArray[np.float64]]] = []
         for elbow in branches:
             q = self._shift_into_limits(self._ik_branch(xy, elbow), seed)
             if q is not None:
                 found.append((elbow, q))
         return found
 
-    def ik_endpoint(self, pose, *, q_seed=None, elbow: str | None = None) -> np.ndarray:
+    def ik_endpoint(
+        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None
+    ) -> NDArray[np.float64]:
         """The configuration a plan starts or ends in, within the joint limits.
 
         ``elbow`` forces a branch. Without it the seed's branch is preferred
@@ -269,6 +281,7 @@ class Planar2R:
             raise ValueError(f"pose must be one position (x, y), got shape {xy.shape}")
         seed = None if q_seed is None else _as_q(q_seed).reshape(2)
         self._require_reachable(xy)
+        order: tuple[str, ...]
         if elbow is not None:
             _check_elbow(elbow)
             order = (elbow,)
@@ -289,7 +302,7 @@ class Planar2R:
             )
         return found[0][1]
 
-    def ik_track(self, pose, q_seed) -> IKStep:
+    def ik_track(self, pose: ArrayLike, q_seed: ArrayLike) -> IKStep:
         """IK for one servo tick: the solution nearest ``q_seed`` (either branch).
 
         Never raises for a finite target. Outside the annulus the arm points
@@ -308,7 +321,7 @@ class Planar2R:
         error = float(np.linalg.norm(self.fk(q)[:2] - xy))
         return IKStep(q, inside and bool(found), error)
 
-    def _project_on_annulus(self, xy: np.ndarray, seed: np.ndarray) -> np.ndarray:
+    def _project_on_annulus(self, xy: NDArray[np.float64], seed: NDArray[np.float64]) -> NDArray[np.float64]:
         """The reachable point nearest ``xy`` (which lies outside the annulus)."""
         r = float(np.hypot(*xy))
         radius = min(max(r, self.inner_radius), self.outer_radius)
@@ -324,7 +337,7 @@ class Planar2R:
         """The URDF of this arm (for the simulator), as a string."""
         return _urdf(self)
 
-    def urdf(self, path=None) -> Path:
+    def urdf(self, path: str | os.PathLike[str] | None = None) -> Path:
         """Write the URDF and return its path.
 
         Without ``path`` it is written once to a temporary directory owned by
@@ -336,10 +349,10 @@ class Planar2R:
                 self._urdf_path = folder / "planar2r.urdf"
                 self._urdf_path.write_text(self.urdf_text())
             return self._urdf_path
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.urdf_text())
-        return path
+        target = Path(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(self.urdf_text())
+        return target
 
     @property
     def urdf_path(self) -> Path:

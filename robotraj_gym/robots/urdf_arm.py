@@ -16,10 +16,12 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pybullet
 import pybullet_data
+from numpy.typing import ArrayLike, NDArray
 from pybullet_utils.bullet_client import BulletClient
 from scipy.spatial.transform import Rotation
 
@@ -53,8 +55,8 @@ class ArmSpec:
 
     urdf: str  # relative to pybullet_data
     ee_link: str  # the link whose frame is the end effector
-    home: tuple  # a comfortable, non-singular configuration (rad)
-    fixed: dict = field(default_factory=dict)  # movable joints held still: name -> position
+    home: tuple[float, ...]  # a comfortable, non-singular configuration (rad)
+    fixed: dict[str, float] = field(default_factory=dict)  # movable joints held still: name -> position
 
 
 #: The arms shipped with pybullet_data that :func:`load_arm` knows.
@@ -77,9 +79,10 @@ def load_arm(name: str) -> UrdfArm:
     return UrdfArm(name, ARMS[name])
 
 
-def _rotation_error(target: Rotation, current: Rotation) -> np.ndarray:
+def _rotation_error(target: Rotation, current: Rotation) -> NDArray[np.float64]:
     """World-frame rotation vector that turns ``current`` into ``target``."""
-    return (target * current.inv()).as_rotvec()
+    rotvec: NDArray[np.float64] = (target * current.inv()).as_rotvec()
+    return rotvec
 
 
 class UrdfArm:
@@ -109,19 +112,41 @@ class UrdfArm:
 
     task = "spatial"
 
-    def __init__(self, name: str, spec: ArmSpec):
+    # Set by _read_joints from the URDF (PyBullet hands them over untyped).
+    joint_names: tuple[str, ...]
+    joint_indices: tuple[int, ...]
+    n_joints: int
+    joint_limits: NDArray[np.float64]
+    effort_limits: NDArray[np.float64]
+    velocity_limits: NDArray[np.float64]
+    ee_link_name: str
+    ee_link_index: int
+    fixed_joints: dict[int, float]
+    _dof_indices: list[int]
+    _arm_slots: NDArray[np.intp]
+    _dof_template: NDArray[np.float64]
+    _parents: dict[int, int]
+
+    def __init__(self, name: str, spec: ArmSpec) -> None:
         self.name = name
         self.urdf_path = Path(pybullet_data.getDataPath()) / spec.urdf
-        self._client = BulletClient(connection_mode=pybullet.DIRECT)
-        self._body = self._client.loadURDF(os.fspath(self.urdf_path), useFixedBase=True)
+        self._client: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
+        self._body: int = self._bullet.loadURDF(os.fspath(self.urdf_path), useFixedBase=True)
         self._cache_key: bytes | None = None  # the q the client's joints are set to
         self._read_joints(spec)
-        self.home = np.clip(np.array(spec.home, dtype=float), *self.joint_limits.T)
+        self.home: NDArray[np.float64] = np.clip(np.array(spec.home, dtype=float), *self.joint_limits.T)
         self.home.setflags(write=False)
         self._center, self.reach = self._workspace_sphere()
 
+    @property
+    def _bullet(self) -> BulletClient:
+        """This arm's PyBullet client, while it is open."""
+        if self._client is None:
+            raise RuntimeError(f"{self.name}: the arm is closed (its PyBullet client is disconnected)")
+        return self._client
+
     def _read_joints(self, spec: ArmSpec) -> None:
-        c, body = self._client, self._body
+        c, body = self._bullet, self._body
         infos = [c.getJointInfo(body, j) for j in range(c.getNumJoints(body))]
         links = {info[12].decode(): info[0] for info in infos}
         if spec.ee_link not in links:
@@ -154,9 +179,10 @@ class UrdfArm:
     # -------------------------------------------------------------- client
     def close(self) -> None:
         """Disconnect this arm's PyBullet client (idempotent)."""
-        if getattr(self, "_client", None) is not None:
+        client = getattr(self, "_client", None)
+        if client is not None:
             try:
-                self._client.disconnect()
+                client.disconnect()
             except pybullet.error:
                 pass
             self._client = None
@@ -164,10 +190,10 @@ class UrdfArm:
     def __enter__(self) -> UrdfArm:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def urdf(self, path=None) -> Path:
+    def urdf(self, path: str | os.PathLike[str] | None = None) -> Path:
         """The URDF file of this arm (shipped with pybullet_data; ``path`` must be None)."""
         if path is not None:
             raise ValueError(
@@ -176,81 +202,83 @@ class UrdfArm:
         return self.urdf_path
 
     # ----------------------------------------------------------- low level
-    def _check_q(self, q) -> np.ndarray:
+    def _check_q(self, q: ArrayLike) -> NDArray[np.float64]:
         return stack_of("q", q, self.n_joints, hint=f"one value per joint of {self.name}")
 
-    def _set(self, q: np.ndarray) -> None:
+    def _set(self, q: NDArray[np.float64]) -> None:
         key = q.tobytes()
         if key == self._cache_key:
             return
-        reset = self._client.resetJointState
+        reset = self._bullet.resetJointState
         for index, value in zip(self.joint_indices, q.tolist(), strict=True):
             reset(self._body, index, value, 0.0)
         self._cache_key = key
 
-    def _link_state(self, q: np.ndarray, link: int):
+    def _link_state(self, q: NDArray[np.float64], link: int) -> tuple[Any, ...]:
         self._set(q)
-        return self._client.getLinkState(self._body, link, computeForwardKinematics=1)
+        state: tuple[Any, ...] = self._bullet.getLinkState(self._body, link, computeForwardKinematics=1)
+        return state
 
-    def _frame(self, q: np.ndarray, link: int) -> tuple[np.ndarray, Rotation]:
+    def _frame(self, q: NDArray[np.float64], link: int) -> tuple[NDArray[np.float64], Rotation]:
         state = self._link_state(q, link)
         return np.array(state[4]), Rotation.from_quat(state[5])
 
-    def _jacobian(self, q: np.ndarray, link: int) -> np.ndarray:
+    def _jacobian(self, q: NDArray[np.float64], link: int) -> NDArray[np.float64]:
         self._set(q)
         dofs = self._dof_template.copy()
         dofs[self._arm_slots] = q
         zeros = [0.0] * dofs.size
         # localPosition [0, 0, 0] is the origin of the link's URDF frame (what
         # fk reports): checked against finite differences in the tests.
-        linear, angular = self._client.calculateJacobian(self._body, link, [0.0, 0.0, 0.0], dofs.tolist(), zeros, zeros)
-        return np.vstack([np.asarray(linear), np.asarray(angular)])[:, self._arm_slots]
+        linear, angular = self._bullet.calculateJacobian(self._body, link, [0.0, 0.0, 0.0], dofs.tolist(), zeros, zeros)
+        return np.vstack([np.asarray(linear, dtype=float), np.asarray(angular, dtype=float)])[:, self._arm_slots]
 
-    def _link(self, link) -> int:
+    def _link(self, link: str | int | None) -> int:
         if link is None:
             return self.ee_link_index
         if isinstance(link, str):
-            for j in range(self._client.getNumJoints(self._body)):
-                if self._client.getJointInfo(self._body, j)[12].decode() == link:
+            c = self._bullet
+            for j in range(c.getNumJoints(self._body)):
+                if c.getJointInfo(self._body, j)[12].decode() == link:
                     return j
             raise ValueError(f"{self.name} has no link {link!r}")
         return int(link)
 
     # ----------------------------------------------------------- kinematics
-    def fk(self, q, link=None) -> np.ndarray:
+    def fk(self, q: ArrayLike, link: str | int | None = None) -> NDArray[np.float64]:
         """4 x 4 world pose of the end effector (or of ``link``, a name or index).
 
         ``q`` of shape (n,) gives (4, 4); (..., n) gives (..., 4, 4).
         """
-        q = self._check_q(q)
+        qs = self._check_q(q)
         index = self._link(link)
-        flat = q.reshape(-1, self.n_joints)
+        flat = qs.reshape(-1, self.n_joints)
         out = np.empty((flat.shape[0], 4, 4))
         for k, qk in enumerate(flat):
             pos, rot = self._frame(qk, index)
             out[k] = _homogeneous(pos, rot)
-        return out.reshape((*q.shape[:-1], 4, 4))
+        return out.reshape((*qs.shape[:-1], 4, 4))
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """Geometric Jacobian (6 x n): rows vx, vy, vz, wx, wy, wz of the
         end-effector frame origin in world coordinates."""
-        q = self._check_q(q)
-        if q.ndim != 1:
-            stacked = np.stack([self.jacobian(qk) for qk in q.reshape(-1, self.n_joints)])
-            return stacked.reshape((*q.shape[:-1], 6, self.n_joints))
-        return self._jacobian(q, self.ee_link_index)
+        qs = self._check_q(q)
+        if qs.ndim != 1:
+            stacked = np.stack([self.jacobian(qk) for qk in qs.reshape(-1, self.n_joints)])
+            return stacked.reshape((*qs.shape[:-1], 6, self.n_joints))
+        return self._jacobian(qs, self.ee_link_index)
 
-    def manipulability(self, q) -> float:
+    def manipulability(self, q: ArrayLike) -> float:
         """Yoshikawa's measure ``sqrt(det(J J^T))``: zero on a singularity."""
         J = self.jacobian(q)
         return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
 
-    def is_singular(self, q, tol: float = 1e-6) -> bool:
+    def is_singular(self, q: ArrayLike, tol: float = 1e-6) -> bool:
         """True when the manipulability is at most ``tol``."""
         return self.manipulability(q) <= tol
 
     # ------------------------------------------------------------ workspace
-    def _workspace_sphere(self) -> tuple[np.ndarray, float]:
+    def _workspace_sphere(self) -> tuple[NDArray[np.float64], float]:
         """Centre (the first joint's origin) and an upper bound on the reach.
 
         Consecutive joint origins on one link keep their distance in every
@@ -263,23 +291,27 @@ class UrdfArm:
         points = np.array([self._frame(self.home, link)[0] for link in chain])
         return points[-1], float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
-    def check_reachable(self, position, what: str = "target") -> None:
+    def check_reachable(self, position: ArrayLike, what: str = "target") -> None:
         """Raise :class:`WorkspaceError` if ``position`` is beyond the arm's reach."""
         distance = float(np.linalg.norm(np.asarray(position, dtype=float) - self._center))
         if distance > self.reach * (1.0 + _REACH_RTOL):  # single-precision link states at full stretch
             raise WorkspaceError.outside(position, distance, 0.0, self.reach, what)
 
     # ------------------------------------------------------------------- IK
-    def _check_pose(self, pose, name: str = "pose") -> tuple[np.ndarray, Rotation]:
+    def _check_pose(self, pose: ArrayLike, name: str = "pose") -> tuple[NDArray[np.float64], Rotation]:
         T = rigid_transform(name, pose)
         return T[:3, 3].copy(), Rotation.from_matrix(T[:3, :3])
 
-    def _errors(self, q, position, rotation) -> tuple[np.ndarray, float, float]:
+    def _errors(
+        self, q: NDArray[np.float64], position: NDArray[np.float64], rotation: Rotation
+    ) -> tuple[NDArray[np.float64], float, float]:
         pos, rot = self._frame(q, self.ee_link_index)
         err = np.concatenate([position - pos, _rotation_error(rotation, rot)])
         return err, float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
 
-    def _refine(self, q, position, rotation, iterations: int) -> tuple[np.ndarray, bool, float, float]:
+    def _refine(
+        self, q: ArrayLike, position: NDArray[np.float64], rotation: Rotation, iterations: int
+    ) -> tuple[NDArray[np.float64], bool, float, float]:
         """Damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 e, clipped to the limits.
 
         The damping adapts (Levenberg-Marquardt): a step that lowers the
@@ -288,27 +320,29 @@ class UrdfArm:
         from bouncing across it.
         """
         lo, hi = self.joint_limits.T
-        q = np.clip(np.array(q, dtype=float), lo, hi)
-        err, pe, oe = self._errors(q, position, rotation)
+        qk: NDArray[np.float64] = np.clip(np.array(q, dtype=float), lo, hi)
+        err, pe, oe = self._errors(qk, position, rotation)
         damping = _DLS_DAMPING
         for _ in range(iterations):
             if pe < POSITION_TOL and oe < ORIENTATION_TOL:
-                return q, True, pe, oe
-            J = self._jacobian(q, self.ee_link_index)
+                return qk, True, pe, oe
+            J = self._jacobian(qk, self.ee_link_index)
             step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), err)
             biggest = np.abs(step).max()
             if biggest > _DLS_MAX_STEP:
                 step *= _DLS_MAX_STEP / biggest
-            trial = np.clip(q + step, lo, hi)
+            trial: NDArray[np.float64] = np.clip(qk + step, lo, hi)
             trial_err, trial_pe, trial_oe = self._errors(trial, position, rotation)
             if trial_err @ trial_err < err @ err:
-                q, err, pe, oe = trial, trial_err, trial_pe, trial_oe
+                qk, err, pe, oe = trial, trial_err, trial_pe, trial_oe
                 damping = max(damping / 3.0, _DLS_MIN_DAMPING)
             else:
                 damping = min(damping * 4.0, _DLS_MAX_DAMPING)
-        return q, pe < POSITION_TOL and oe < ORIENTATION_TOL, pe, oe
+        return qk, pe < POSITION_TOL and oe < ORIENTATION_TOL, pe, oe
 
-    def _pybullet_ik(self, seed: np.ndarray, position, rotation) -> np.ndarray:
+    def _pybullet_ik(
+        self, seed: NDArray[np.float64], position: NDArray[np.float64], rotation: Rotation
+    ) -> NDArray[np.float64]:
         self._set(seed)
         self._cache_key = None  # the solver moves the joints
         dofs = self._dof_template.copy()
@@ -316,7 +350,7 @@ class UrdfArm:
         lower = self._dof_template.copy()
         upper = self._dof_template.copy()
         lower[self._arm_slots], upper[self._arm_slots] = self.joint_limits.T
-        solution = self._client.calculateInverseKinematics(
+        solution = self._bullet.calculateInverseKinematics(
             self._body,
             self.ee_link_index,
             position.tolist(),
@@ -329,13 +363,13 @@ class UrdfArm:
             residualThreshold=1e-10,
         )
         self._reset_cache_to(seed)
-        return np.asarray(solution)[self._arm_slots]
+        return np.asarray(solution, dtype=float)[self._arm_slots]
 
-    def _reset_cache_to(self, q: np.ndarray) -> None:
+    def _reset_cache_to(self, q: NDArray[np.float64]) -> None:
         self._cache_key = None
         self._set(q)
 
-    def ik(self, pose, q_seed=None) -> np.ndarray:
+    def ik(self, pose: ArrayLike, q_seed: ArrayLike | None = None) -> NDArray[np.float64]:
         """Joint angles that put the end effector at ``pose`` (4 x 4).
 
         PyBullet's solver starts from ``q_seed`` (``home`` by default); its
@@ -348,14 +382,13 @@ class UrdfArm:
         position, rotation = self._check_pose(pose)
         self.check_reachable(position)
         seed = self.home if q_seed is None else self._check_q(q_seed).reshape(self.n_joints)
-        best = None
+        tries: list[tuple[NDArray[np.float64], float, float]] = []
         for start in (self._pybullet_ik(seed, position, rotation), seed):
             q, ok, pe, oe = self._refine(start, position, rotation, _DLS_ITERATIONS)
             if ok:
                 return q
-            if best is None or pe + oe < best[1] + best[2]:
-                best = (q, pe, oe)
-        q, pe, oe = best
+            tries.append((q, pe, oe))
+        q, pe, oe = min(tries, key=lambda t: t[1] + t[2])  # the better start; the first of equals
         raise IKError(
             f"{self.name}: IK did not converge: position error {pe:.3g} m (tolerance {POSITION_TOL:g}), "
             f"orientation error {oe:.3g} rad (tolerance {ORIENTATION_TOL:g})",
@@ -364,7 +397,9 @@ class UrdfArm:
             q=q,
         )
 
-    def ik_endpoint(self, pose, *, q_seed=None, elbow=None) -> np.ndarray:
+    def ik_endpoint(
+        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None
+    ) -> NDArray[np.float64]:
         """The configuration a plan starts or ends in: :meth:`ik` from ``q_seed``.
 
         ``elbow`` names a branch of the planar arm and must be None here.
@@ -373,7 +408,7 @@ class UrdfArm:
             raise ValueError(f"elbow={elbow!r} applies to the planar 2R arm only; {self.name} takes a q_seed instead")
         return self.ik(pose, q_seed)
 
-    def ik_track(self, pose, q_seed) -> IKStep:
+    def ik_track(self, pose: ArrayLike, q_seed: ArrayLike) -> IKStep:
         """IK for one servo tick, warm-started from the previous tick's ``q_seed``.
 
         Damped least squares from the seed usually converges in one or two
@@ -393,14 +428,14 @@ class UrdfArm:
         return IKStep(q, ok, (pe, oe))
 
 
-def _homogeneous(position: np.ndarray, rotation: Rotation) -> np.ndarray:
+def _homogeneous(position: NDArray[np.float64], rotation: Rotation) -> NDArray[np.float64]:
     T = np.eye(4)
     T[:3, :3] = rotation.as_matrix()
     T[:3, 3] = position
     return T
 
 
-def pose(position, rotation=None) -> np.ndarray:
+def pose(position: ArrayLike, rotation: Rotation | None = None) -> NDArray[np.float64]:
     """A 4 x 4 pose from a position and a :class:`~scipy.spatial.transform.Rotation`
     (identity when None): a convenience for building targets."""
     rot = Rotation.identity() if rotation is None else rotation

@@ -138,6 +138,8 @@ class ServoRun:
         body, joints, slots, effort = arm.body, arm.joints, arm.dof_slots(), arm.effort
         kp, kd = self.gains["torque_gains"]
         (q, qd, qdd), states, commanded = self._commands, self.states, self.commanded
+        if commanded is None:
+            raise RuntimeError(f"a torque run needs its commanded torques; this run's control is {self.control!r}")
         watch = self._watch()
         if watch is not None:
             contacts, touched, measure, next_clearance, next_contact = watch

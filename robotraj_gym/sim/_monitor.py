@@ -176,7 +176,7 @@ class ContactMonitor:
             )
         return tuple(sorted(found, key=lambda c: (c.t_first, c.kind, c.body, c.link, c.other_link)))
 
-    def clearance(self, t) -> tuple[MappingProxyType, MappingProxyType]:
+    def clearance(self, t) -> tuple[MappingProxyType[int, float], MappingProxyType[int, float]]:
         """Obstacle id -> smallest distance, and obstacle id -> when (call after :meth:`contacts`); empty without ``clearance``."""
         if not self.measures_clearance:
             return MappingProxyType({}), MappingProxyType({})

@@ -166,7 +166,7 @@ def pose_contacts(sim, q) -> list[tuple[str, str]]:
     return found
 
 
-def resting_links(sim) -> frozenset:
+def resting_links(sim) -> frozenset[str]:
     """Names of the links that touch the floor at ``home`` (a fixed base standing on it): not collisions."""
     return frozenset(link for kind, link in pose_contacts(sim, sim.robot.home) if kind == "ground")
 

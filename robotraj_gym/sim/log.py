@@ -119,9 +119,6 @@ class ExecutionLog:
         :data:`~robotraj_gym.sim.CLEARANCE_RANGE`).
     clearance_time : mapping
         Obstacle id -> when that distance was measured.
-    limit_violations : tuple of :class:`LimitViolation`
-        Computed on first access (against ``joint_limits`` and
-        ``velocity_limits``), so a run that nobody asks about does not pay.
     wall_time : float
         Seconds the run took on the wall clock (sampling, loop and log).
     """
@@ -140,7 +137,7 @@ class ExecutionLog:
     effort_limits: np.ndarray
     joint_limits: np.ndarray
     velocity_limits: np.ndarray
-    contacts: tuple = ()
+    contacts: tuple[Contact, ...] = ()
     clearance: Mapping[int, float] = field(default_factory=lambda: MappingProxyType({}))
     clearance_time: Mapping[int, float] = field(default_factory=lambda: MappingProxyType({}))
     wall_time: float = 0.0
@@ -183,7 +180,11 @@ class ExecutionLog:
 
     @functools.cached_property
     def limit_violations(self) -> tuple[LimitViolation, ...]:
-        """Every position and velocity limit the setpoints or the measured motion went beyond."""
+        """Every position and velocity limit the setpoints or the measured motion went beyond.
+
+        Computed on first access (against ``joint_limits`` and ``velocity_limits``),
+        so a run that nobody asks about does not pay.
+        """
         return limit_violations(
             self.t, self.q_des, self.qd_des, self.q, self.qd, self.joint_limits, self.velocity_limits, self.joint_names
         )

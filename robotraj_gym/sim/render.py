@@ -199,7 +199,7 @@ def record_frames(
     for stop in range(1, run.n_ticks + every, every):
         run.advance(stop)
         frame = render(sim, w, h, cam, renderer=renderer)
-        if show_path:
+        if desired is not None:  # show_path
             trail.append(sim.arm.tool_position())
             frame = _draw_polyline(frame, desired, _DESIRED_COLOR, 1)
             frame = _draw_polyline(frame, project(np.array(trail), cam, w, h), _TRAIL_COLOR, 2)

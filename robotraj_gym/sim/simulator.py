@@ -7,6 +7,7 @@ import itertools
 import os
 import sys
 import time
+from collections.abc import Mapping
 from types import MappingProxyType
 from typing import NamedTuple
 
@@ -21,7 +22,7 @@ from ._arm import SimArm, resolve_robot, robot_label
 from ._loop import CONTROL_MODES, ServoRun
 from ._monitor import ContactMonitor, travel_bound
 from ._servo import commands_for
-from .log import ExecutionLog
+from .log import Contact, ExecutionLog
 from .render import record as _record
 from .render import render as _render
 from .setpoints import check_servo_period, setpoints
@@ -117,6 +118,8 @@ class Simulator:
     realtime : bool, optional
         Pace :meth:`execute` to the wall clock; default on in ``"gui"``.
 
+    Notes
+    -----
     The simulator owns its PyBullet client (never PyBullet's implicit
     default client), so any number of them live in one process. The arm's
     rest state (at ``home``, velocities zero) is saved with ``saveState``;
@@ -409,7 +412,9 @@ class Simulator:
         rows = run.done
         q, qd, torque = run.arrays()
         t, q_des, qd_des, qdd_des = s.t[:rows], s.q[:rows], s.qd[:rows], s.qdd[:rows]
-        contacts, clearance, clearance_time = (), MappingProxyType({}), MappingProxyType({})
+        contacts: tuple[Contact, ...] = ()
+        clearance: Mapping[int, float] = MappingProxyType({})
+        clearance_time: Mapping[int, float] = MappingProxyType({})
         if run.monitor is not None:
             contacts = run.monitor.contacts(t)
             clearance, clearance_time = run.monitor.clearance(t)

@@ -1,0 +1,571 @@
+"""Craig's linear segments with parabolic blends through via points (chapter section 7.4, Fig. 7.11).
+
+:func:`lspb_via` plans a trajectory through a sequence of points: a straight
+line for every segment and a parabolic blend at every point. The blends are
+centred on the via times, so the path passes near, not through, the interior
+points unless ``pass_through=True`` (Craig's pseudo via points). The
+equations are in docs/reference.md, sections "LSPB through via points"
+(``#lspb-through-via-points-section-74``) and "Where the blends sit, and the
+via error" (``#where-the-blends-sit-and-the-via-error``).
+
+Points are ``(p, n_joints)``: one row per point, one column per joint; a
+flat list of ``p`` numbers is one joint.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from ..validation import finite, positive, positive_array, positive_per_joint
+from ._pieces import merge_joint_pieces
+from ._via_common import heuristic_rule, owned, via_points
+from .errors import InfeasibleTrajectoryError, format_pair
+from .lspb import minimum_time
+from .results import LSPBViaTrajectory
+from .trajectory import FloatArray
+
+__all__ = ["lspb_via"]
+
+# Feasibility bounds are met "with equality" up to this relative rounding
+# (the same tolerance as the single-segment LSPB).
+_BOUND_RTOL = 1e-12
+
+# pass_through: each segment lends this fraction of its duration to the
+# straight line through the via point at either of its ends.
+_PSEUDO_FRACTION = 0.25
+
+
+# --------------------------------------------------------------------------- input
+def _segment_durations(durations: npt.ArrayLike, p: int) -> FloatArray:
+    t_d = owned(durations, "durations")
+    if t_d.shape != (p - 1,):
+        raise ValueError(f"durations must have one entry per segment, shape ({p - 1},), got shape {t_d.shape}")
+    return positive_array("durations", t_d)
+
+
+def _acceleration_magnitudes(acc: npt.ArrayLike, p: int, n: int) -> FloatArray:
+    """``acc`` as magnitudes per point and joint ``(p, n)``: scalar, per joint ``(n,)`` or ``(p, n)``."""
+    if isinstance(acc, (int, float)) and not isinstance(acc, bool):
+        return np.full((p, n), positive("acc", acc, what="a magnitude"))
+    arr = finite("acc", acc)
+    if arr.ndim == 0 or arr.shape == (n,):
+        out = np.empty((p, n))
+        out[...] = arr
+        arr = out
+    elif arr.shape != (p, n):
+        raise ValueError(
+            f"acc must be a scalar, one value per joint ({n},) or one per point and joint ({p}, {n}), got shape {arr.shape}"
+        )
+    return positive_array("acc", arr, what="a magnitude")
+
+
+# ---------------------------------------------------------------- Craig's LSPB
+class _Plan(NamedTuple):
+    """Craig's quantities for points (P, n) and segment durations (P-1,)."""
+
+    v: FloatArray  # (P-1, n) linear-segment velocities
+    dv: FloatArray  # (P, n) velocity change across every blend
+    tb: FloatArray  # (P, n) blend durations
+    t_linear: FloatArray  # (P-1, n) linear durations, negative where blends overlap
+    reach: FloatArray  # (P-1, n) segments that start or end at rest: 2 D / (a t_d^2), must be <= 1; zero elsewhere
+
+
+# The segments that start or end at rest.
+_END_SEGMENTS = np.array([0, -1])
+
+
+def _cruise_speed(dist: FloatArray, t_d: FloatArray, reach: FloatArray) -> FloatArray:
+    """The speed a t_b of eq. 7.6 in a form that needs no a: 2 D / (t_d (1 + sqrt(1 - x))).
+
+    ``lspb.blend_time`` writes eq. 7.6 as t_b = 2 D / (a t_f (1 + sqrt(1 - x)))
+    with the reach ratio x = 4 D / (a t_f^2); times a, the speed. Dividing D
+    by t_d first keeps it finite for the tiny segments that v_max timing
+    gives tiny moves. Where x > 1 the move is infeasible: the root is
+    clipped so the numbers stay finite, and the caller reports the joint.
+    """
+    root = np.subtract(1.0, reach)
+    np.maximum(root, 0.0, out=root)
+    np.sqrt(root, out=root)
+    root += 1.0
+    speed: FloatArray = np.divide(2.0 * dist / t_d, root, out=root)
+    return speed
+
+
+def _half_lspb_speed(dist: FloatArray, t_d: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Cruise speed of Craig's first (or, mirrored, last) segment, and its reach ratio.
+
+    The first segment accelerates from rest for t_1 and then follows the line
+    that reaches the next point at t_d: t_1 = t_d - sqrt(t_d^2 - 2 D / a).
+    That is the first half of a single LSPB moving 2 D in 2 t_d, so eq. 7.6
+    gives it, with reach ratio 2 D / (a t_d^2) <= 1.
+    """
+    reach = 2.0 * (dist / t_d) / (acc * t_d)
+    return _cruise_speed(dist, t_d, reach), reach
+
+
+def _single_segment_speed(
+    dist: FloatArray, t_d: FloatArray, acc_start: FloatArray, acc_end: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Cruise speed of a two-point plan whose blends may use different accelerations.
+
+    Rising from rest at a_0 and stopping at a_1 covers D = V t_d - V^2 / a_h
+    with a_h = 2 a_0 a_1 / (a_0 + a_1): a single LSPB with acceleration a_h,
+    so eq. 7.6 again, with reach ratio 4 D / (a_h t_d^2) <= 1.
+    """
+    acc = 2.0 * acc_start * acc_end / (acc_start + acc_end)
+    reach = 4.0 * (dist / t_d) / (acc * t_d)
+    return _cruise_speed(dist, t_d, reach), reach
+
+
+def _linear_velocities(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Velocities v (P-1, n) of the linear segments and the end segments' reach ratios.
+
+    Interior segments: v_jk = (q_k - q_j) / t_djk. The first and last
+    segments also contain a whole blend, so they move faster
+    (docs/reference.md, ``#first-and-last-segments``).
+    """
+    D = q[1:] - q[:-1]
+    ends = _END_SEGMENTS if D.shape[0] > 1 else _END_SEGMENTS[:1]
+    if t_d.min() > 0.0:
+        v = D / t_d[:, None]
+        t_end = t_d[ends, None]
+    else:  # only the v_max timing yields zero-length segments, and only where nothing moves
+        moving = t_d > 0.0
+        v = np.divide(D, t_d[:, None], out=np.zeros_like(D), where=moving[:, None])
+        t_end = np.where(moving[ends], t_d[ends], 1.0)[:, None]  # any stand-in for a length that moves nothing
+    reach = np.zeros_like(D)
+    rise = D[ends]
+    if D.shape[0] == 1:
+        speed, reach[0] = _single_segment_speed(np.abs(rise[0]), t_end[0], acc[0], acc[1])
+    else:
+        speed, reach[ends] = _half_lspb_speed(np.abs(rise), t_end, acc[ends])
+    v[ends] = np.copysign(speed, rise)
+    return v, reach
+
+
+def _blend_durations(v: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Velocity change (P, n) at every blend and its duration t_k = abs(v_kl - v_jk) / abs(a_k).
+
+    The arm starts and ends at rest, so the first blend goes from 0 and the
+    last one to 0: the same rule covers Craig's t_1 and t_n.
+    """
+    dv = np.empty((v.shape[0] + 1, v.shape[1]))
+    dv[0] = v[0]
+    np.subtract(v[1:], v[:-1], out=dv[1:-1])
+    np.negative(v[-1], out=dv[-1])
+    tb = np.abs(dv)
+    tb /= acc
+    return dv, tb
+
+
+def _time_in_blends(tb: FloatArray) -> FloatArray:
+    """How long each segment spends blending (P-1, n): t_j/2 + t_k/2, whole blends at the ends."""
+    taken = tb[:-1] + tb[1:]
+    taken[0] += tb[0]
+    taken[-1] += tb[-1]
+    taken *= 0.5
+    return taken
+
+
+def _linear_durations(t_d: FloatArray, tb: FloatArray) -> FloatArray:
+    """t_jk = t_djk - t_j / 2 - t_k / 2, with whole blends in the first and last segments."""
+    t_linear: FloatArray = np.subtract(t_d[:, None], _time_in_blends(tb))
+    return t_linear
+
+
+def _craig_plan(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> _Plan:
+    v, reach = _linear_velocities(q, t_d, acc)
+    dv, tb = _blend_durations(v, acc)
+    return _Plan(v, dv, tb, _linear_durations(t_d, tb), reach)
+
+
+def _violations(plan: _Plan, t_d: FloatArray) -> npt.NDArray[np.bool_]:
+    """(P-1, n): True where a segment cannot hold its blends or cannot be covered at all."""
+    # written so that a NaN (from absurdly short segments) counts as a violation
+    fits = plan.t_linear >= -_BOUND_RTOL * t_d[:, None]
+    return ~fits | (plan.reach > 1.0 + _BOUND_RTOL)
+
+
+def _is_feasible(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> bool:
+    plan = _craig_plan(q, t_d, acc)
+    return not _violations(plan, t_d).any()
+
+
+def _smallest_scale(works: Callable[[float], bool], limit: int = 1100) -> float:
+    """Smallest s > 1 with ``works(s)``, for a ``works`` that is False at 1 and True from some s on.
+
+    Doubling brackets it, bisection narrows it; the returned s always works.
+    ``inf`` when no float scale does (segments too short to compute with).
+    """
+    lo, hi = 1.0, 2.0
+    for _ in range(limit):
+        if works(hi):
+            break
+        lo, hi = hi, 2.0 * hi
+    else:
+        return math.inf
+    for _ in range(80):
+        if hi - lo <= 1e-13 * hi:
+            break
+        mid = 0.5 * (lo + hi)
+        if works(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+# ------------------------------------------------------------- timing by v_max
+def _end_segment_time(dist: FloatArray, speed: FloatArray, acc: FloatArray) -> FloatArray:
+    """Shortest first/last segment that keeps ``abs(v) <= speed``: D/V + V/(2a), or sqrt(2D/a) if V is out of reach."""
+    reaches_speed = 2.0 * acc * dist >= speed * speed
+    return np.where(reaches_speed, dist / speed + speed / (2.0 * acc), np.sqrt(2.0 * dist / acc))
+
+
+def _durations_for_speed(q: FloatArray, speed: FloatArray, acc: FloatArray) -> FloatArray:
+    """Segment durations from per-joint speed limits, each set by its slowest joint.
+
+    First each segment gets the time its slowest joint needs at ``speed``
+    (first and last segments include their accelerating blend; a two-point
+    plan is the single-segment minimum time). Lengthening a segment only
+    lowers ``abs(v)``, so the blend at a point can never last longer than
+    ``max(abs(v_in), abs(v_out), abs(v_out - v_in)) / abs(a)`` with the velocities of that
+    first guess; every segment is then lengthened, if needed, until half of
+    each neighbouring bound (the whole one at the ends) fits. The result is
+    always feasible and no joint exceeds ``speed``.
+    """
+    dist = np.abs(q[1:] - q[:-1])
+    if dist.shape[0] == 1:
+        harmonic = 2.0 * acc[0] * acc[1] / (acc[0] + acc[1])
+        return np.array([minimum_time(dist[0], harmonic, speed).max()])
+    needed = dist / speed
+    needed[_END_SEGMENTS] = _end_segment_time(dist[_END_SEGMENTS], speed, acc[_END_SEGMENTS])
+    t_d = needed.max(axis=1)
+    v, _ = _linear_velocities(q, t_d, acc)
+    dv, _ = _blend_durations(v, acc)
+    longest_blend = np.abs(dv)  # |v_out - v_in|, then the larger of it, |v_in| and |v_out|
+    speeds = np.abs(v)
+    np.maximum(longest_blend[1:], speeds, out=longest_blend[1:])
+    np.maximum(longest_blend[:-1], speeds, out=longest_blend[:-1])
+    longest_blend /= acc
+    durations: FloatArray = np.maximum(t_d, _time_in_blends(longest_blend).max(axis=1))
+    return durations
+
+
+# ------------------------------------------------------- pass through (pseudo)
+class _Expanded(NamedTuple):
+    q: FloatArray  # (P, n) points the equations are applied to
+    t_d: FloatArray  # (P-1,)
+    acc: FloatArray  # (P, n)
+    real: npt.NDArray[np.intp]  # indices of the user's points among them
+
+
+def _with_pseudo_points(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> _Expanded:
+    """Craig's pseudo via points: the path crosses every interior point exactly.
+
+    Around each interior point q_k (time T_k) two pseudo points go on the
+    straight line through (T_k, q_k) whose slope m_k is Craig's heuristic via
+    velocity (:func:`~robotraj_gym.planning.heuristic_velocities`; zero where the motion turns
+    around, so the arm passes q_k at rest): one at T_k - t_d(k-1)/4, one at
+    T_k + t_d(k)/4, i.e. every segment lends a quarter of its time to each
+    end. The point q_k itself stays in the list between them. Both of its
+    neighbouring segments then have velocity m_k, its blend has zero length,
+    and Craig's equations, unchanged, put the trajectory on q_k at T_k;
+    feasible exactly when the pseudo points' blends end before T_k.
+    """
+    p, n = q.shape
+    slope = heuristic_rule(q, t_d[:, None], 0.0, 0.0)[1:-1]
+    lead_in = _PSEUDO_FRACTION * t_d[:-1]  # time before T_k on the line
+    lead_out = _PSEUDO_FRACTION * t_d[1:]  # time after T_k
+    inner = np.empty((p - 2, 3, n))
+    inner[:, 0] = q[1:-1] - slope * lead_in[:, None]
+    inner[:, 1] = q[1:-1]
+    inner[:, 2] = q[1:-1] + slope * lead_out[:, None]
+    points = np.concatenate([q[:1], inner.reshape(-1, n), q[-1:]])
+    durations = np.empty(3 * p - 5)
+    durations[0::3] = t_d * (1.0 - 2.0 * _PSEUDO_FRACTION)
+    durations[0] = t_d[0] * (1.0 - _PSEUDO_FRACTION)
+    durations[-1] = t_d[-1] * (1.0 - _PSEUDO_FRACTION)
+    durations[1::3] = lead_in
+    durations[2::3] = lead_out
+    accs = np.concatenate([acc[:1], np.repeat(acc[1:-1], 3, axis=0), acc[-1:]])
+    real = np.concatenate([[0], 3 * np.arange(1, p - 1) - 1, [3 * p - 5]])
+    return _Expanded(points, durations, accs, real)
+
+
+# ----------------------------------------------------------------- the pieces
+def _pieces(
+    q: FloatArray, times: FloatArray, plan: _Plan, acc: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Per-joint breakpoints (P, 2, n) and coefficients (2P-1, 3, n): blend, line, blend, ..., blend.
+
+    ``breaks[k]`` is the [start, end] of the blend at point k; read row by
+    row it is every joint's breakpoints. Interior blends are centred on
+    their point's time; the first starts at 0 and the last ends at the total
+    time. A blend at q_k starts on the incoming line at q_k - v_in t_k / 2
+    and leaves on the outgoing one at q_k + v_out t_k / 2 (for the first and
+    last blends too, since they start and end at rest). Also returns the
+    signed blend accelerations (P, n).
+    """
+    P, n = q.shape
+    total = times[-1]
+    tb = plan.tb
+    half = 0.5 * tb
+    breaks = np.empty((P, 2, n))
+    np.subtract(times[:, None], half, out=breaks[:, 0])
+    np.add(times[:, None], half, out=breaks[:, 1])
+    breaks[0, 0] = 0.0
+    breaks[0, 1] = tb[0]
+    np.subtract(total, tb[-1], out=breaks[-1, 0])
+    breaks[-1, 1] = total
+    flat = breaks.reshape(2 * P, n)
+    np.maximum.accumulate(flat, axis=0, out=flat)  # rounding must not reorder touching pieces
+    np.minimum(flat, total, out=flat)
+
+    signed_acc = np.sign(plan.dv)
+    signed_acc *= acc
+    coeffs = np.zeros((2 * P - 1, 3, n))
+    blends, lines = coeffs[0::2], coeffs[1::2]
+    blends[1:, 1] = plan.v  # the first blend starts at rest
+    np.multiply(blends[:, 1], half, out=blends[:, 0])
+    np.subtract(q, blends[:, 0], out=blends[:, 0])
+    np.multiply(signed_acc, 0.5, out=blends[:, 2])
+    lines[:, 1] = plan.v
+    np.multiply(plan.v, half[:-1], out=lines[:, 0])
+    lines[:, 0] += q[:-1]
+    return breaks, coeffs, signed_acc
+
+
+# ------------------------------------------------------------------- messages
+def _segment_label(e: int, expanded: _Expanded | None) -> tuple[int, str]:
+    """The user's segment index for segment ``e`` of the planned points, and words for it."""
+    if expanded is None:
+        return e, f"segment {e} (points {e} -> {e + 1})"
+    segment = (e + 1) // 3
+    if e % 3 == 0:
+        return segment, f"segment {segment} (between the pseudo via points around points {segment} and {segment + 1})"
+    via = segment + (e % 3 == 1)
+    side = "before" if e % 3 == 1 else "after"
+    return segment, f"segment {segment}, on the line through via point {via} ({side} it, pass_through)"
+
+
+def _user_point(i: int, expanded: _Expanded | None) -> int:
+    """The user's point a planned point belongs to (pseudo points belong to their via point)."""
+    return i if expanded is None else (i + 2) // 3
+
+
+def _raise_infeasible(
+    q: FloatArray,
+    t_d: FloatArray,
+    acc: FloatArray,
+    plan: _Plan,
+    bad: npt.NDArray[np.bool_],
+    expanded: _Expanded | None,
+) -> None:
+    """Name the first bad segment and joint, and the smallest acceleration that works for that joint.
+
+    That acceleration comes from scaling all of the joint's blend
+    accelerations together (bisection on Craig's equations), so it is a
+    value that really works, not just the bound of the one failing check.
+    """
+    e, j = (int(i) for i in np.argwhere(bad)[0])
+    segment, where = _segment_label(e, expanded)
+    column, acc_j = q[:, j : j + 1], acc[:, j : j + 1]
+    scale = _smallest_scale(lambda s: _is_feasible(column, t_d, acc_j * s))
+    point = e if plan.tb[e, j] >= plan.tb[e + 1, j] else e + 1  # the end with the longer blend
+    asked = float(acc[point, j])
+    bound = asked * scale
+    asked_s, bound_s = format_pair(asked, bound)
+    if plan.reach[e, j] > 1.0 + _BOUND_RTOL:
+        dist = abs(float(q[e + 1, j] - q[e, j]))
+        # Craig's first/last segment needs 2 D / t_d^2; a lone segment, with a blend at each end, 4 D / t_d^2
+        factor, mean = (4, " (harmonic mean of the two ends)") if len(t_d) == 1 else (2, "")
+        why = (
+            f"starting or ending at rest it cannot even cover {dist:.6g} in {t_d[e]:.6g} s (that alone needs "
+            f"|acc|{mean} >= {factor}*{dist:.6g}/{t_d[e]:.6g}^2 = {factor * dist / t_d[e] ** 2:.6g})"
+        )
+    else:
+        need = t_d[e] - plan.t_linear[e, j]
+        why = f"its blends take {need:.6g} s but the segment lasts {t_d[e]:.6g} s"
+    if np.all(acc[:, j] == acc[0, j]):
+        fix = f"acceleration {asked_s} is too small: joint {j} needs |acc| >= {bound_s} (or longer segments)"
+    else:
+        user_point = _user_point(point, expanded)
+        fix = (
+            f"its accelerations are too small: scaled together they must grow by a factor {scale:.6g} "
+            f"({asked_s} -> {bound_s} at point {user_point}), or the segments be longer"
+        )
+    raise InfeasibleTrajectoryError(
+        f"lspb_via: joint {j}, {where}: {why}; {fix}",
+        quantity="acceleration",
+        asked=asked,
+        bound=bound,
+        kind="minimum",
+        joint=j,
+        segment=segment,
+    )
+
+
+# ------------------------------------------------------------------- lspb_via
+def lspb_via(
+    points: npt.ArrayLike,
+    *,
+    durations: npt.ArrayLike | None = None,
+    v_max: npt.ArrayLike | None = None,
+    acc: npt.ArrayLike,
+    pass_through: bool = False,
+) -> LSPBViaTrajectory:
+    """Craig's linear segments with parabolic blends through via points (section 7.4, Fig. 7.11).
+
+    Parameters
+    ----------
+    points : array_like, shape (p, n_joints) or (p,)
+        Start, via points, goal. The arm starts and ends at rest.
+    durations : array_like, shape (p-1,), optional
+        Nominal time of every segment, shared by all joints (Craig's t_djk).
+    v_max : float or array_like (n_joints,), optional
+        Speed limit per joint, instead of ``durations``: every segment takes
+        the time its slowest joint needs at that speed (as rtb
+        ``mstraj(qdmax=...)``; the first and last segments include their
+        blend from or to rest), and is lengthened where its blends would not
+        fit, bounding each blend by the largest velocity change the
+        lengthening could leave. Never infeasible, and no joint exceeds
+        ``v_max``.
+    acc : float, array_like (n_joints,) or (p, n_joints)
+        Blend acceleration magnitude ``abs(a_k)``: one for all, one per joint,
+        or one per point and joint. Signs follow the motion
+        (docs/reference.md, ``#lspb-through-via-points-section-74``).
+    pass_through : bool
+        Pass exactly through every interior point at its via time, with
+        Craig's pseudo via points. Around each via point q_k two pseudo
+        points go on the straight line through (T_k, q_k) with Craig's
+        heuristic via velocity as slope (the mean of the neighbouring
+        slopes, zero where the motion turns around, so the arm passes a
+        turning point at rest), a quarter of the neighbouring segment's
+        duration before and after T_k. q_k stays between them, so both of
+        its segments have that slope, its blend has zero length and the
+        unchanged equations put the trajectory on q_k. With ``v_max`` the
+        whole plan is then slowed down uniformly, if needed, until it fits
+        and keeps to the speed. No effect with two points.
+
+    The equations (Craig, Introduction to Robotics, sec. 7.3; in
+    docs/reference.md, ``#lspb-through-via-points-section-74``): interior
+    linear velocities v_jk = (q_k - q_j)/t_djk; blends
+    t_k = abs(v_kl - v_jk) / abs(a_k) centred on the nominal via times, with
+    a_k = sign(v_kl - v_jk) abs(a_k); the first segment starts with a blend
+    from rest, t_1 = t_d12 - sqrt(t_d12^2 - 2 (q_2 - q_1)/a_1), and the last
+    mirrors it; linear durations t_jk = t_djk - t_j/2 - t_k/2 (whole blends in
+    the first and last segments). With two points the plan is the
+    single-segment LSPB of eq. 7.6 (blends of different accelerations use
+    their harmonic mean there).
+
+    Returns
+    -------
+    LSPBViaTrajectory
+        2P-1 pieces per joint (blend, line, ..., blend), merged onto one time
+        axis, with the facts:
+
+        * ``tb`` (P, n): blend durations; ``t_linear`` (P-1, n): linear
+          durations; ``v`` (P-1, n): linear velocities; ``acc`` (P, n): signed
+          blend accelerations;
+        * ``durations`` (p-1,), ``via_times`` (p,): nominal times T_k;
+        * ``via_error``: max ``abs(q(T_k) - q_k)`` over interior points and
+          joints (``= abs(a_k) t_k^2 / 8``: the blends cut the corners);
+        * ``points`` (P, n) and ``point_times`` (P,): the points the
+          equations were applied to;
+        * ``blend_intervals`` (P, 2, n): start and end of every blend.
+
+        P = p, except with ``pass_through`` where P = 3p - 4 (each interior
+        point with its two pseudo points; its own blend has zero length).
+
+    Raises
+    ------
+    InfeasibleTrajectoryError
+        When a segment cannot hold its blends (t_jk < 0) or the first or last
+        segment cannot be covered from rest: names the segment and the joint,
+        and gives the smallest acceleration that works for that joint.
+    ValueError
+        For non-finite input, shape mismatches, non-positive durations or
+        accelerations, or not exactly one of ``durations`` and ``v_max``.
+    """
+    q = via_points(points)
+    p, n = q.shape
+    acc_mag = _acceleration_magnitudes(acc, p, n)
+    if (durations is None) == (v_max is None):
+        raise ValueError("lspb_via needs exactly one of durations and v_max")
+    if durations is not None:
+        t_d = _segment_durations(durations, p)
+    else:
+        speed = positive_per_joint("v_max", v_max, n)
+        t_d = _durations_for_speed(q, speed, acc_mag)
+        if pass_through and p > 2:
+            t_d = _stretch_for_pseudo_points(q, t_d, acc_mag, speed)
+    expanded = _with_pseudo_points(q, t_d, acc_mag) if pass_through and p > 2 else None
+    plan_q, plan_t_d, plan_acc = (q, t_d, acc_mag) if expanded is None else expanded[:3]
+    plan = _craig_plan(plan_q, plan_t_d, plan_acc)
+    bad = _violations(plan, plan_t_d)
+    if bad.any():
+        _raise_infeasible(plan_q, plan_t_d, plan_acc, plan, bad, expanded)
+    plan = plan._replace(t_linear=np.maximum(plan.t_linear, 0.0))
+    times = np.zeros(plan_q.shape[0])
+    np.cumsum(plan_t_d, out=times[1:])
+    breaks, coeffs, signed_acc = _pieces(plan_q, times, plan, plan_acc)
+    corners: slice | npt.NDArray[np.intp]
+    if expanded is None:
+        via_times, corners = times, slice(1, -1)
+    else:
+        via_times, corners = np.concatenate([[0.0], np.cumsum(t_d)]), expanded.real[1:-1]
+    # at T_k an interior blend is at its middle, off the point by abs(a_k) t_k^2 / 8
+    via_error = float((np.abs(plan.dv[corners]) * plan.tb[corners]).max()) / 8.0 if p > 2 else 0.0
+    # joints blend for their own times: merge without first checking whether they happen to agree
+    merged_breaks, merged_coeffs = merge_joint_pieces(breaks.reshape(-1, n), coeffs, shared=n == 1)
+    return LSPBViaTrajectory.construct_fast(
+        merged_breaks,
+        merged_coeffs,
+        tb=plan.tb,
+        t_linear=plan.t_linear,
+        v=plan.v,
+        acc=signed_acc,
+        durations=t_d,
+        via_times=via_times,
+        via_error=via_error,
+        points=plan_q,
+        point_times=times,
+        blend_intervals=breaks,
+    )
+
+
+def _stretch_for_pseudo_points(q: FloatArray, t_d: FloatArray, acc: FloatArray, speed: FloatArray) -> FloatArray:
+    """Durations for ``v_max`` with ``pass_through``: slow the whole plan down until it works.
+
+    The pseudo points shorten the segments between them, so the v_max
+    durations may no longer hold the blends or respect the speed. Stretching
+    time by s keeps the pseudo points where they are (slopes scale by 1/s,
+    lead times by s), divides every velocity by about s and is the same as
+    multiplying the accelerations by s^2, so a large enough s always works;
+    the smallest one is found by bisection.
+    """
+
+    def works(scale: float) -> bool:
+        expanded = _with_pseudo_points(q, t_d * scale, acc)
+        plan = _craig_plan(*expanded[:3])
+        fast = np.abs(plan.v).max(axis=0) > speed * (1.0 + 1e-9)
+        return not (fast.any() or _violations(plan, expanded.t_d).any())
+
+    if works(1.0):
+        return t_d
+    scale = _smallest_scale(works)
+    if not math.isfinite(scale):  # pragma: no cover - stretching always works for finite input
+        raise InfeasibleTrajectoryError(
+            "lspb_via: no slower timing fits the pseudo via points",
+            quantity="duration",
+            asked=1.0,
+            bound=scale,
+            kind="minimum",
+        )
+    return t_d * scale
