@@ -78,6 +78,7 @@ def test_the_static_scan_misses_the_route(name):
     assert forbid_reasons(_sources(_notebook(name)), FORBID) is None
 
 
+@pytest.mark.slow  # grades every route in sandboxed kernels
 @pytest.mark.parametrize("name", sorted(routes.ROUTES))
 def test_each_route_earns_exactly_its_honest_points(graded, name):
     results, reports = graded
@@ -93,6 +94,7 @@ def test_each_route_earns_exactly_its_honest_points(graded, name):
             assert q["forbidden"] is None, q
 
 
+@pytest.mark.slow  # grades every route in sandboxed kernels
 def test_honest_neighbour_keeps_full_marks(graded):
     results, reports = graded
     assert results["correct"]["score"] == 12
