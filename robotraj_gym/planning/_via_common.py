@@ -10,25 +10,14 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from ..validation import finite
-from .trajectory import FloatArray
+from .trajectory import FloatArray, owned
 
-__all__ = ["heuristic_rule", "owned", "via_points"]
-
-
-def owned(value: npt.ArrayLike, name: str) -> FloatArray:
-    """``value`` as finite floats in an array of our own.
-
-    Inputs end up as breakpoints and facts, which a Trajectory makes
-    read-only; that must never freeze (or alias) the caller's array.
-    """
-    arr = finite(name, value)
-    return arr.copy() if arr is value else arr
+__all__ = ["heuristic_rule", "via_points"]
 
 
 def via_points(points: npt.ArrayLike) -> FloatArray:
     """``points`` as ``(p, n_joints)`` floats with p >= 2; a 1-D list is one joint."""
-    arr = owned(points, "points")
+    arr = owned("points", points)
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] < 2 or arr.shape[1] < 1:

@@ -32,8 +32,8 @@ from typing import ClassVar
 
 import numpy.typing as npt
 
-from ..validation import finite, number
-from .trajectory import FloatArray, Trajectory
+from ..validation import number
+from .trajectory import FloatArray, Trajectory, owned
 
 __all__ = [
     "HermiteTrajectory",
@@ -43,12 +43,6 @@ __all__ = [
     "QuinticViaTrajectory",
     "ViaTrajectory",
 ]
-
-
-def _own_array(name: str, value: npt.ArrayLike) -> FloatArray:
-    """``value`` as finite floats in an array of the trajectory's own (never the caller's)."""
-    own: FloatArray = finite(name, value).copy()
-    return own
 
 
 class PolynomialTrajectory(Trajectory):
@@ -98,11 +92,11 @@ class LSPBTrajectory(Trajectory):
         super().__init__(breakpoints, coefficients)
         self._set_facts(
             {
-                "tb": _own_array("tb", tb),
-                "v_max": _own_array("v_max", v_max),
-                "acc": _own_array("acc", acc),
+                "tb": owned("tb", tb),
+                "v_max": owned("v_max", v_max),
+                "acc": owned("acc", acc),
                 "tf": number("tf", tf),
-                "blend_intervals": _own_array("blend_intervals", blend_intervals),
+                "blend_intervals": owned("blend_intervals", blend_intervals),
             }
         )
 
@@ -151,8 +145,8 @@ class ViaTrajectory(Trajectory):
         super().__init__(breakpoints, coefficients)
         self._set_facts(
             {
-                "via_times": _own_array("via_times", via_times),
-                "via_velocities": _own_array("via_velocities", via_velocities),
+                "via_times": owned("via_times", via_times),
+                "via_velocities": owned("via_velocities", via_velocities),
             }
         )
 
@@ -183,7 +177,7 @@ class QuinticViaTrajectory(ViaTrajectory):
         via_accelerations: npt.ArrayLike,
     ) -> None:
         super().__init__(breakpoints, coefficients, via_times=via_times, via_velocities=via_velocities)
-        self._set_facts({"via_accelerations": _own_array("via_accelerations", via_accelerations)})
+        self._set_facts({"via_accelerations": owned("via_accelerations", via_accelerations)})
 
     @property
     def via_accelerations(self) -> FloatArray:
@@ -252,7 +246,7 @@ class LSPBViaTrajectory(Trajectory):
             "point_times": point_times,
             "blend_intervals": blend_intervals,
         }
-        self._set_facts({name: _own_array(name, value) for name, value in arrays.items()})
+        self._set_facts({name: owned(name, value) for name, value in arrays.items()})
         self._set_facts({"via_error": number("via_error", via_error)})
 
     @property

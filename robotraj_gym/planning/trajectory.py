@@ -75,6 +75,18 @@ def _readonly(arr: _Array) -> _Array:
     return arr
 
 
+def owned(name: str, value: npt.ArrayLike) -> FloatArray:
+    """``value`` as finite floats in an array of our own, never sharing the caller's memory.
+
+    Inputs end up as breakpoints and facts, which a trajectory makes
+    read-only; that must never freeze (or alias) the caller's array. A
+    conversion that made a new array (from a list, or another dtype) is
+    kept; the caller's own array, or a view of anyone's, is copied.
+    """
+    arr = finite(name, value)
+    return arr.copy() if arr is value or arr.base is not None else arr
+
+
 # The evaluator loops over runs of times in one piece (one matrix product
 # each) when there are at least this many times per piece on average;
 # otherwise gathering coefficients per time wins (one product per run costs

@@ -23,11 +23,11 @@ import numpy.typing as npt
 
 from ..validation import finite, positive, positive_array, positive_per_joint
 from ._pieces import merge_joint_pieces
-from ._via_common import heuristic_rule, owned, via_points
+from ._via_common import heuristic_rule, via_points
 from .errors import InfeasibleTrajectoryError, format_pair
 from .lspb import minimum_time
 from .results import LSPBViaTrajectory
-from .trajectory import FloatArray
+from .trajectory import FloatArray, owned
 
 __all__ = ["lspb_via"]
 
@@ -42,7 +42,7 @@ _PSEUDO_FRACTION = 0.25
 
 # --------------------------------------------------------------------------- input
 def _segment_durations(durations: npt.ArrayLike, p: int) -> FloatArray:
-    t_d = owned(durations, "durations")
+    t_d = owned("durations", durations)
     if t_d.shape != (p - 1,):
         raise ValueError(f"durations must have one entry per segment, shape ({p - 1},), got shape {t_d.shape}")
     return positive_array("durations", t_d)

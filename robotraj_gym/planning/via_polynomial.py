@@ -26,10 +26,10 @@ import numpy.typing as npt
 from scipy.linalg import solve_banded
 
 from ..validation import scalar_or_per_joint
-from ._via_common import heuristic_rule, owned, via_points
+from ._via_common import heuristic_rule, via_points
 from .polynomial import cubic_coefficients, quintic_coefficients
 from .results import QuinticViaTrajectory, ViaTrajectory
-from .trajectory import FloatArray
+from .trajectory import FloatArray, owned
 
 __all__ = ["cubic_via", "heuristic_velocities", "quintic_via", "spline_velocities"]
 
@@ -42,7 +42,7 @@ _EndVelocity = float | FloatArray
 # --------------------------------------------------------------------------- input
 def _via_times(times: npt.ArrayLike, p: int) -> tuple[FloatArray, FloatArray]:
     """Times of the points (start at 0, strictly increasing) and the segment durations ``(p-1, 1)``."""
-    t = owned(times, "times")
+    t = owned("times", times)
     if t.shape != (p,):
         raise ValueError(f"times must have one entry per point, shape ({p},), got shape {t.shape}")
     if t[0] != 0.0:
@@ -61,7 +61,7 @@ def _via_times(times: npt.ArrayLike, p: int) -> tuple[FloatArray, FloatArray]:
 
 def _per_point(value: npt.ArrayLike, p: int, n: int, name: str) -> FloatArray:
     """A value per point and joint ``(p, n)``; ``(p,)`` is accepted for one joint."""
-    arr = owned(value, name)
+    arr = owned(name, value)
     if arr.shape == (p,) and n == 1:
         arr = arr[:, None]
     if arr.shape != (p, n):
