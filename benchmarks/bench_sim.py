@@ -13,8 +13,11 @@ watch, and building the log.
 Both sides run in interleaved rounds (ours, bare, ours, bare, ...) and the
 table reports medians. Target: at least 90 % of the bare loop's tick rate
 for the 2R and the iiwa. The rows below the line are for information: a
-run with an obstacle (contacts every tick, clearance queries), computed-
-torque control, and the other arms.
+run with an obstacle (contacts every tick, clearance queries), the same
+with the parked bodies of 12 removed obstacles in the world (see
+:class:`robotraj_gym.sim.ObstacleBodies`: a parked body, like any body,
+costs a little per physics step), computed-torque control, and the other
+arms.
 
 Run:  python benchmarks/bench_sim.py
 """
@@ -124,6 +127,12 @@ def rows() -> list[Row]:
     with Simulator("planar2r") as sim:
         sim.add_sphere([0.0, 2.5, 0.1], 0.1)  # near the path, never touched
         found.append(compare("planar2r, 1 obstacle (contacts + clearance)", sim, move(sim), None))
+    with Simulator("planar2r") as sim:
+        with sim.obstacle_changes():
+            for radius in 0.03 + 0.005 * np.arange(12):  # 12 sizes, none 0.1 m: 12 parked bodies
+                sim.remove_obstacle(sim.add_sphere([0.0, 2.5, 0.1], radius))
+        sim.add_sphere([0.0, 2.5, 0.1], 0.1)
+        found.append(compare("planar2r, 1 obstacle + 12 parked bodies", sim, move(sim), None))
     with Simulator("kuka_iiwa") as sim:
         sim.add_sphere([0.6, 0.6, 0.3], 0.1)
         found.append(compare("kuka_iiwa, 1 obstacle (contacts + clearance)", sim, move(sim), None))

@@ -248,18 +248,18 @@ def test_info_and_reward_terms_of_a_step():
     env.close()
 
 
-def test_infeasible_plan_ends_the_episode_with_the_planners_message():
+def test_the_shortest_duration_of_a_zigzag_is_feasible():
+    # before issue K the entry -1 asked for half the nominal timing, which LSPB could not hold for this
+    # zig-zag; now it asks for the path's minimum time, which it can (a planner's refusal would still end
+    # the episode with its message: LSPBTuning's too-small accelerations show that path)
     env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False, duration_action=True).unwrapped
-    action = np.array([0.9, -0.9, -0.9, 0.9, -1.0], dtype=np.float32)  # zig-zag, half the time
+    action = np.array([0.9, -0.9, -0.9, 0.9, -1.0], dtype=np.float32)  # zig-zag, the shortest duration
     for seed in range(40):
         env.reset(seed=seed)
         _, reward, terminated, _, info = env.step(action)
-        if info["infeasible"]:
-            break
-    else:
-        pytest.fail("no infeasible plan found")
-    assert terminated and "acceleration" in info["message"]
-    assert info["reward_terms"]["infeasible"] == -2.0 and np.isfinite(reward)
+        assert terminated and not info["infeasible"] and info["message"] == "", (seed, info["message"])
+        assert info["duration"] == pytest.approx(info["minimum_duration"], abs=0.006)
+        assert info["reward_terms"]["infeasible"] == 0.0 and np.isfinite(reward)
     env.close()
 
 

@@ -1,4 +1,7 @@
-"""Fuzz: 10,000 steps of random, NaN, inf, out-of-range and misshapen actions across the envs."""
+"""Fuzz: 10,000 steps of random, NaN, inf, out-of-range and misshapen actions across the envs.
+
+Whatever the action, every step of an env returns the same info keys and the same reward terms.
+"""
 
 from __future__ import annotations
 
@@ -52,9 +55,14 @@ def test_fuzz(env_id, kwargs, steps):
     space = env.observation_space
     obs, _ = env.reset(seed=int(rng.integers(1 << 30)))
     flagged = 0
+    keys = env.info_keys() if hasattr(env, "info_keys") else None
+    terms = None
     for _ in range(steps):
         action, invalid = _action(rng, env.action_space)
         obs, reward, terminated, truncated, info = env.step(action)
+        keys = info.keys() if keys is None else keys
+        terms = info["reward_terms"].keys() if terms is None else terms
+        assert info.keys() == keys and info["reward_terms"].keys() == terms, (action, set(info) ^ set(keys))
         assert np.isfinite(obs).all() and obs.dtype == np.float32 and space.contains(obs)
         assert isinstance(reward, float) and np.isfinite(reward)
         assert isinstance(terminated, bool) and isinstance(truncated, bool)

@@ -114,6 +114,52 @@ def test_cli_evaluate_writes_markdown_and_json(tmp_path, capsys):
     assert main(["evaluate", "--episodes", "4"]) == 2
 
 
+SEQUENTIAL = "RoboTraj/SequentialVia2R-v0"
+
+
+@pytest.mark.parametrize("name", ["straight", "random", "heuristic"])
+def test_cli_evaluates_the_sequential_baselines(name, tmp_path, capsys):
+    # before: straight and heuristic crashed (no straight_action), and the duration was the last segment's
+    out = tmp_path / f"{name}.json"
+    assert main(["evaluate", "--baseline", name, "--env", SEQUENTIAL, "--episodes", "5", "--json", str(out)]) == 0
+    assert f"| {name} | {SEQUENTIAL} | 5 |" in capsys.readouterr().out
+    result = json.loads(out.read_text())
+    assert result["episodes"] == 5 and np.isfinite(result["episode_return"]["mean"])
+
+
+def test_evaluate_reports_the_whole_episodes_duration():
+    from robotraj_gym.rl import baseline_policy, make_env_factory, run_episodes
+
+    factory = make_env_factory(SEQUENTIAL, {"physics": False})
+    seeds = held_out_seeds(0, 6)
+    episodes = run_episodes(factory, baseline_policy("straight"), seeds)
+    env = factory()
+    policy = baseline_policy("straight")
+    longer = 0
+    for episode, seed in zip(episodes, seeds, strict=True):
+        obs, _ = env.reset(seed=seed)
+        durations, done = [], False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(policy(obs, env.unwrapped))
+            durations.append(info["duration"])
+            done = terminated or truncated
+        assert episode.steps == len(durations)
+        assert episode.duration == pytest.approx(sum(durations))
+        longer += episode.duration > durations[-1] + 0.1  # more than the last segment
+    assert longer >= 3
+    env.close()
+
+
+def test_the_sequential_heuristic_beats_walking_straight():
+    seeds = held_out_seeds(3, 40)
+    results = {
+        name: evaluate_baseline(name, env_id=SEQUENTIAL, episodes=40, seed=3, env_kwargs={"physics": False})
+        for name in ("straight", "heuristic")
+    }
+    assert results["heuristic"].success.mean > results["straight"].success.mean + 0.15
+    assert results["heuristic"].seeds == (seeds[0], seeds[-1])
+
+
 def test_linear_schedules_in_the_hyperparameters_reach_sb3_as_callables():
     config = TrainConfig(hyperparams={"learning_rate": "linear:0.001"})
     rate = config.model_kwargs()["learning_rate"]

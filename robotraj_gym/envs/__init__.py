@@ -28,6 +28,46 @@ Every env takes ``physics=True`` (execute on the PyBullet arm through the
 5 ms servo loop of :mod:`robotraj_gym.sim`) or ``physics=False`` (ideal
 tracking: setpoints applied kinematically, collisions checked at every
 tick, no dynamics; much faster, see :mod:`robotraj_gym.sim.kinematic`).
+
+What every env promises:
+
+* The episode drawn for a seed depends on the seed and the world settings
+  (robot, obstacle counts and sizes, ``collision_share``), never on the
+  action settings (``via_range``, ``n_vias``, ``planner``,
+  ``duration_action``, ...), so results of different action settings
+  compare seed for seed.
+* Every step returns the same ``info`` keys (``env.unwrapped.info_keys()``
+  for the via-point envs); a value that was not computed is NaN, or the
+  default its env's docstring gives.
+* Every spec has ``max_episode_steps`` (:data:`MAX_EPISODE_STEPS`): 1 for
+  the one-step envs, 8 for ``SequentialVia2R-v0``. ``gymnasium.make`` wraps
+  the env in a ``TimeLimit`` of that many steps, which also marks the one
+  step of a one-step episode *truncated*; it is terminated all the same, and
+  a learner must treat it as terminated (stable-baselines3 does: its
+  ``TimeLimit.truncated`` is ``truncated and not terminated``).
+
+**Vector envs and autoreset.** Every env declares
+``metadata["autoreset_mode"] = AutoresetMode.SAME_STEP``: the mode it should
+be vectorised with. Gymnasium's vector envs do not read it; they take an
+``autoreset_mode`` argument whose default is ``NEXT_STEP``. In that mode a
+sub-env whose episode ended is reset by its *next* ``step`` call, which
+ignores its action and returns the reset observation, reward 0 and the
+reset's ``info``. A one-step env then spends every other step resetting:
+half of the vector steps (and of a learner's step budget) yield no episode,
+their actions are thrown away, and a learner must mask those transitions
+out. The wall-clock time per episode hardly changes (the env resets once
+per episode either way); the episodes per step halve. With ``SAME_STEP``
+the reset happens inside the step that ended the episode, every step runs
+an episode, and the ended episode's observation and info are in
+``info["final_obs"]`` and ``info["final_info"]``::
+
+    from gymnasium.vector import AutoresetMode
+
+    envs = gym.make_vec("RoboTraj/ViaPoint2R-v0", num_envs=4, vectorization_mode="async",
+                        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP}, physics=False)
+
+stable-baselines3's vector envs reset inside the step on their own (the final
+observation in ``info["terminal_observation"]``) and are not affected.
 """
 
 from __future__ import annotations
@@ -43,7 +83,15 @@ if TYPE_CHECKING:  # the type checker sees the lazy classes below as what they a
     from .via_point_2r import ViaPoint2REnv
     from .via_point_arm import ViaPointArmEnv
 
-__all__ = ["ENV_IDS", "LSPBTuningEnv", "SequentialVia2REnv", "ViaPoint2REnv", "ViaPointArmEnv", "register_envs"]
+__all__ = [
+    "ENV_IDS",
+    "MAX_EPISODE_STEPS",
+    "LSPBTuningEnv",
+    "SequentialVia2REnv",
+    "ViaPoint2REnv",
+    "ViaPointArmEnv",
+    "register_envs",
+]
 
 #: id -> "module:Class" entry point.
 ENV_IDS = {
@@ -53,9 +101,15 @@ ENV_IDS = {
     "RoboTraj/LSPBTuning-v0": "robotraj_gym.envs.lspb_tuning:LSPBTuningEnv",
 }
 
-# Step limits gymnasium.make wraps the multi-step env in (TimeLimit); the
-# one-step envs end themselves.
-_MAX_EPISODE_STEPS = {"RoboTraj/SequentialVia2R-v0": None}
+#: Steps per episode at most, as registered (``gymnasium.make`` wraps the env in
+#: a ``TimeLimit`` of that many steps): 1 for the one-step envs, which end
+#: themselves after their step; SequentialVia2R's ``max_segments`` default.
+MAX_EPISODE_STEPS = {
+    "RoboTraj/ViaPoint2R-v0": 1,
+    "RoboTraj/SequentialVia2R-v0": 8,
+    "RoboTraj/ViaPointArm-v0": 1,
+    "RoboTraj/LSPBTuning-v0": 1,
+}
 
 _CLASSES = {
     "ViaPoint2REnv": "via_point_2r",
@@ -69,7 +123,7 @@ def register_envs() -> None:
     """Register every id with Gymnasium (idempotent: ids already there are left alone)."""
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point=entry_point, max_episode_steps=_MAX_EPISODE_STEPS.get(env_id))
+            register(id=env_id, entry_point=entry_point, max_episode_steps=MAX_EPISODE_STEPS[env_id])
 
 
 register_envs()

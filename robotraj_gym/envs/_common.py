@@ -21,13 +21,16 @@ from ..validation import choice, number
 
 __all__ = [
     "CLEARANCE_CAP",
+    "OUTCOME_TERMS",
     "PLANNERS",
     "CheckedAction",
     "Outcome",
     "check_action",
     "merge_weights",
+    "minimum_durations",
     "outcome_from_log",
     "plan_through",
+    "plan_timed",
 ]
 
 PLANNERS = ("lspb_via", "cubic_via", "quintic_via")
@@ -43,6 +46,11 @@ CLEARANCE_CAP = 2.0
 _POLY_TIMING = {"cubic_via": (1.5, 6.0), "quintic_via": (1.875, 5.78)}
 # No segment is planned shorter than this (s): repeated points still get time.
 _MIN_SEGMENT = 0.05
+# The LSPB minimum-time search: the factors it tries, in rounds of geometric grids.
+_FACTOR_BRACKET = (1.0 / 64.0, 64.0)
+_FACTOR_ROUNDS = 2
+_FACTOR_GRID = np.linspace(0.0, 1.0, 65)  # exponents: factors lo * (hi / lo) ** e
+_SPEED_RTOL = 1e-9  # a speed this close to its limit meets it (the planner's v_max timing reaches it exactly)
 
 
 # ----------------------------------------------------------------- actions
@@ -113,6 +121,109 @@ def plan_through(points: np.ndarray, planner: str, *, v_max, acc, duration_scale
             return nominal
         return lspb_via(points, durations=np.asarray(nominal.durations) * duration_scale, acc=acc)
     durations = polynomial_durations(points, np.asarray(v_max), np.asarray(acc), planner) * duration_scale
+    times = np.concatenate([[0.0], np.cumsum(durations)])
+    return (cubic_via if planner == "cubic_via" else quintic_via)(points, times)
+
+
+def _lspb_fits(q: np.ndarray, t_d: np.ndarray, acc: np.ndarray, v_limit: np.ndarray) -> np.ndarray:
+    """Which timings ``t_d`` ``(K, P-1)`` let Craig's LSPB through ``q`` ``(P, n)``, P >= 3, hold its blends within ``v_limit``.
+
+    The planner's own conditions, in closed form (docs/reference.md): the
+    first segment accelerates from rest and then cruises at
+    2 D / (t_d (1 + sqrt(1 - x))), x = 2 D / (a t_d^2) <= 1 (the last one
+    mirrored), interior segments at D / t_d; every blend lasts |dv| / a; and
+    every linear part, t_d minus its share of the blends (whole ones at the
+    ends, halves inside), is not negative. Speeds must stay within
+    ``v_limit``. Each condition only eases as a timing is stretched.
+    """
+    dist = q[1:] - q[:-1]
+    v = dist[None] / t_d[:, :, None]
+    ok = np.ones(len(t_d), dtype=bool)
+    for end in (0, -1):
+        moved = np.abs(dist[end])
+        span = t_d[:, end, None]
+        reach = 2.0 * moved / (acc * span * span)
+        ok &= np.all(reach <= 1.0, axis=1)
+        v[:, end] = np.copysign(2.0 * moved / (span * (1.0 + np.sqrt(np.clip(1.0 - reach, 0.0, None)))), dist[end])
+    ok &= np.all(np.abs(v) <= v_limit * (1.0 + _SPEED_RTOL), axis=(1, 2))
+    tb = np.abs(np.concatenate([v[:, :1], np.diff(v, axis=1), -v[:, -1:]], axis=1)) / acc
+    taken = 0.5 * (tb[:, :-1] + tb[:, 1:])
+    taken[:, 0] += 0.5 * tb[:, 0]
+    taken[:, -1] += 0.5 * tb[:, -1]
+    ok &= np.all(t_d[:, :, None] >= taken, axis=(1, 2))
+    return ok
+
+
+def _smallest_factors(q: np.ndarray, bases: np.ndarray, acc: np.ndarray, v_limit: np.ndarray) -> np.ndarray:
+    """Per timing of ``bases`` ``(B, P-1)``, the smallest factor k (to 0.2 %) with ``k * base`` feasible
+    by :func:`_lspb_fits`; inf where no factor in 1/64..64 is.
+
+    Two rounds of a geometric grid of 65 factors, the second inside the
+    bracket the first found; every factor returned is feasible.
+    """
+    lo, hi = np.full(len(bases), _FACTOR_BRACKET[0]), np.full(len(bases), _FACTOR_BRACKET[1])
+    found = np.ones(len(bases), dtype=bool)
+    for _ in range(_FACTOR_ROUNDS):
+        factors = lo[:, None] * (hi / lo)[:, None] ** _FACTOR_GRID[None, :]  # (B, G)
+        factors[:, -1] = hi  # exactly: the bracket's top is known to be feasible after the first round
+        timings = (factors[:, :, None] * bases[:, None, :]).reshape(-1, bases.shape[1])
+        ok = _lspb_fits(q, timings, acc, v_limit).reshape(factors.shape)
+        found &= ok.any(axis=1)
+        first = np.argmax(ok, axis=1)
+        rows = np.arange(len(bases))
+        hi = factors[rows, first]
+        lo = np.where(first > 0, factors[rows, np.maximum(first - 1, 0)], hi)
+        lo = np.where(lo < hi, lo, hi / (1.0 + 1e-12))
+    return np.where(found, hi, math.inf)
+
+
+def _lspb_minimum_durations(points: np.ndarray, v_limit: np.ndarray, acc: np.ndarray) -> np.ndarray:
+    """Segment durations of the fastest LSPB through ``points`` this search finds (see :func:`minimum_durations`)."""
+    planners = np.asarray(lspb_via(points, v_max=v_limit, acc=acc).durations, dtype=float)
+    dist = np.abs(np.diff(points, axis=0))
+    if len(points) < 3 or not np.any(dist > 0.0):  # one segment (the planner's timing is the minimum), or no motion
+        return planners
+    natural = dist / v_limit
+    ends = dist[[0, -1]]
+    reaches = 2.0 * acc * ends >= v_limit * v_limit
+    natural[[0, -1]] = np.where(reaches, ends / v_limit + v_limit / (2.0 * acc), np.sqrt(2.0 * ends / acc))
+    natural = np.maximum(natural.max(axis=1), _MIN_SEGMENT)
+    bases = np.vstack([natural, planners])
+    totals = _smallest_factors(points, bases, acc, v_limit) * bases.sum(axis=1)
+    best = int(np.argmin(totals))
+    if not totals[best] < planners.sum():  # the planner's own timing is feasible and within the limits too
+        return planners
+    return totals[best] / bases[best].sum() * bases[best]
+
+
+def minimum_durations(points: np.ndarray, planner: str, *, v_limit, acc) -> np.ndarray:
+    """Segment durations of the fastest plan of ``planner`` through ``points`` within the limits.
+
+    Cubic and quintic segments: :func:`polynomial_durations` at ``v_limit``
+    (a rest-to-rest segment's peak speed or acceleration then meets its
+    limit; these planners accept any timing). LSPB: ``lspb_via(v_max=...)``
+    is no minimum, since its rule that keeps the blends feasible lengthens a
+    short segment by up to v_max / a, so a higher v_max can give a longer
+    plan. Two timings are squeezed instead, each to the smallest common
+    factor at which the blends fit with ``acc`` and no joint exceeds
+    ``v_limit`` (:func:`_lspb_fits`): the planner's ``v_max`` timing, and
+    every segment's time at full speed (its slowest joint at ``v_limit``;
+    the first and last including the acceleration from rest). The shorter
+    one is the minimum; stretching it by any factor >= 1 stays feasible.
+    It is the minimum of these two families of timings, not of every
+    timing: over 300 random paths of 1-4 via points it was within 5.3 % of
+    the shortest of a wider search (four families) in nine of ten.
+    """
+    v_limit, acc = np.asarray(v_limit, dtype=float), np.asarray(acc, dtype=float)
+    if planner == "lspb_via":
+        return _lspb_minimum_durations(np.asarray(points, dtype=float), v_limit, acc)
+    return polynomial_durations(points, v_limit, acc, planner)
+
+
+def plan_timed(points: np.ndarray, planner: str, durations: np.ndarray, *, acc):
+    """Plan start -> vias -> goal with ``planner`` and the given segment durations, at rest at both ends."""
+    if planner == "lspb_via":
+        return lspb_via(points, durations=durations, acc=acc)
     times = np.concatenate([[0.0], np.cumsum(durations)])
     return (cubic_via if planner == "cubic_via" else quintic_via)(points, times)
 
@@ -218,8 +329,12 @@ def outcome_from_log(log, obstacle_keys, *, acc_ref, grounded_links=frozenset())
     )
 
 
+#: The reward terms :func:`outcome_penalties` charges (0 on a step that executed nothing).
+OUTCOME_TERMS = ("collision", "penetration", "duration", "tracking", "acceleration", "jerk", "joint_limits")
+
+
 def outcome_penalties(weights: Mapping[str, float], outcome) -> dict[str, float]:
-    """The reward terms every via-point env charges for an executed trajectory."""
+    """The reward terms every via-point env charges for an executed trajectory (:data:`OUTCOME_TERMS`)."""
     return {
         "collision": -weights["collision"] * float(outcome.collided),
         "penetration": -weights["penetration"] * outcome.penetration,

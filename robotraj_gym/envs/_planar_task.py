@@ -1,6 +1,17 @@
 """Episodes of the planar 2R via-point tasks: start, goal and circular obstacles.
 
-How an episode is drawn (all from the env's ``np_random``):
+How an episode is drawn (all from the env's ``np_random``). It depends on
+the seed and the world settings alone (the arm, ``n_obstacles``,
+``obstacle_radii``, ``collision_share``), never on the env's action settings
+(``via_range``, ``n_vias``, ``via_frame``, ``planner``, ``duration_action``,
+``speed_fraction``, ``max_acceleration``): every check below that plans a
+motion uses the fixed :attr:`PlanarTask.reference` settings, ViaPoint2R's
+defaults (:data:`REFERENCE_N_VIAS` via points for ``lspb_via`` in the
+``"line"`` frame with :data:`REFERENCE_VIA_RANGE`, at
+:data:`REFERENCE_SPEED_FRACTION` of the speed limits and
+:data:`REFERENCE_ACCELERATION`). So the same seed gives the same start, goal
+and obstacles, and the same random stream is consumed, whatever the action
+settings, and results of different settings compare seed for seed.
 
 1. Start and goal: joint 1 anywhere in [-2.4, 2.4] rad, moving 0.8 to
    2.0 rad; joint 2 anywhere in [-2.2, 2.2] rad at both ends.
@@ -15,10 +26,10 @@ How an episode is drawn (all from the env's ``np_random``):
    ten, else on link 1), 5 to 40 cm clear of it.
 3. The draw is kept only if (a) the start and goal poses clear every
    obstacle by 5 cm, (b) the straight segment (sampled every 1 cm of arm
-   motion) and the env's own straight action (tick by tick) both penetrate
+   motion) and the reference straight action (tick by tick) both penetrate
    the blocking obstacle by at least :data:`DECISION_MARGIN` and clear every
    other one by at least that, and (c) a blocked episode has a *witness*:
-   an action of the env's own action space whose trajectory clears every
+   an action of the reference action space whose trajectory clears every
    obstacle by 2 cm, tick by tick. Candidates are detours that shift every
    via point by the same offset (8 directions x 4 sizes), ranked by the
    clearance of their via polyline; the six best are planned and checked,
@@ -27,28 +38,55 @@ How an episode is drawn (all from the env's ``np_random``):
 So the straight move collides in a ``collision_share`` fraction of the
 episodes (a Bernoulli draw per episode), exactly in those flagged
 ``blocked``, with a margin that the PyBullet and analytic models cannot
-disagree about; and every episode can be solved with the env's actions.
+disagree about; and every episode can be solved with the reference actions.
+An env's own straight action with the cubic or quintic planner runs exactly
+along the straight segment, so it collides in exactly the blocked episodes.
+LSPB's blends leave the segment (its clearances differ from the segment's
+by centimetres), so for LSPB settings other than the reference the same
+verdict is measured rather than guaranteed: it held on 100 held-out seeds
+for every setting tried (1 to 4 via points, speed fractions 0.2 to 1,
+accelerations 1 to 8 rad/s^2, the duration entry). Whether an env with
+other action settings can solve an episode is that env's own matter (a
+smaller ``via_range`` may not reach around an obstacle): its witness,
+searched without random draws, is ``None`` where none was found.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from ..robots import Planar2R
 from ..sim import PLANAR_BASE_HEIGHT
 from ._planar import DECISION_MARGIN, clearance_along, line_samples_for, straight_line
+from ._via_actions import ViaActions, ViaFrame
 from ._world import Obstacle
 
-__all__ = ["MAX_DRAWS", "OBSTACLE_RADII", "PlanarTask"]
+__all__ = [
+    "MAX_DRAWS",
+    "OBSTACLE_RADII",
+    "REFERENCE_ACCELERATION",
+    "REFERENCE_N_VIAS",
+    "REFERENCE_SPEED_FRACTION",
+    "REFERENCE_VIA_RANGE",
+    "WITNESS_MARGIN",
+    "PlanarTask",
+]
+
+#: The action settings episodes are classified with (ViaPoint2R's defaults), whatever the env's own.
+REFERENCE_N_VIAS = 2
+REFERENCE_VIA_RANGE = 1.0
+REFERENCE_SPEED_FRACTION = 0.5
+REFERENCE_ACCELERATION = 4.0  # rad/s^2
 
 #: Obstacle radii (m) the generator draws from (a short grid: the simulator's bodies are reused).
 OBSTACLE_RADII = (0.1, 0.125, 0.15, 0.175, 0.2)
 
 _ENDPOINT_MARGIN = 0.05  # start and goal poses clear every obstacle by this (m)
-_WITNESS_MARGIN = 0.02  # a witness trajectory clears every obstacle by this (m)
+WITNESS_MARGIN = 0.02  #: a witness trajectory clears every obstacle by this (m)
 _SEGMENT_RESOLUTION = 0.01  # arm motion (m) between two samples of the straight segment
 _BLOCKER_BEYOND_LINK1 = 0.05  # a blocking obstacle lies this far (m) beyond link 1's reach
 _BASE_KEEPOUT = 0.15  # obstacles stay this far (m) outside the base
@@ -68,6 +106,20 @@ class PlanarTask:
     n_obstacles: tuple[int, int]  # (min, max)
     radii: tuple[float, ...]
     collision_share: float
+
+    @cached_property
+    def reference(self) -> ViaActions:
+        """The fixed action settings the straight move and the witness of every episode are checked with."""
+        lower, upper = np.asarray(self.robot.joint_limits, dtype=float).T
+        v_limit = np.asarray(self.robot.velocity_limits, dtype=float)
+        return ViaActions(
+            ViaFrame("line", lower, upper, REFERENCE_VIA_RANGE),
+            REFERENCE_N_VIAS,
+            "lspb_via",
+            REFERENCE_SPEED_FRACTION * v_limit,
+            v_limit,
+            np.full(lower.size, REFERENCE_ACCELERATION),
+        )
 
     # ----------------------------------------------------------- geometry
     @property
@@ -211,17 +263,20 @@ class PlanarTask:
 
         ``screen`` ranks the candidates cheaply (their via polylines'
         clearance); only the most promising are planned and checked tick by
-        tick with ``clearance_of``, then random actions.
+        tick with ``clearance_of``, then random actions (none when ``rng`` is
+        None: the search then draws nothing).
         """
         order = np.argsort(-screen, kind="stable")
         for i in order[:_PLANNED_CANDIDATES]:
-            if screen[i] < _WITNESS_MARGIN:
+            if screen[i] < WITNESS_MARGIN:
                 break
-            if clearance_of(candidates[i]) >= _WITNESS_MARGIN:
+            if clearance_of(candidates[i]) >= WITNESS_MARGIN:
                 return candidates[i]
+        if rng is None:
+            return None
         for _ in range(_RANDOM_WITNESSES):
             action = rng.uniform(-1.0, 1.0, size=candidates[0].shape).astype(np.float32)
-            if clearance_of(action) >= _WITNESS_MARGIN:
+            if clearance_of(action) >= WITNESS_MARGIN:
                 return action
         return None
 

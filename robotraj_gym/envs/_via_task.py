@@ -4,6 +4,10 @@ One action is one whole trajectory: start -> K via points -> goal, planned,
 executed, judged, and the episode ends (a contextual bandit). Subclasses
 provide the robot, the scenario generator, the observation and the way a
 trajectory is executed; this class does the rest of the step.
+
+Every step returns the same ``info`` keys (:func:`via_info_keys`), whether
+the action was used, clipped, refused by the planner or unusable; a value
+that could not be computed is NaN (see the env docstrings' info tables).
 """
 
 from __future__ import annotations
@@ -17,12 +21,14 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from ..planning import Trajectory
 from ..sim import ExecutionLog
 from ..validation import choice, in_range, integer, positive, positive_per_joint
 from ._common import (
+    OUTCOME_TERMS,
     PLANNERS,
     CheckedAction,
     Outcome,
@@ -31,14 +37,12 @@ from ._common import (
     outcome_from_log,
     outcome_penalties,
     pad_slots,
-    plan_through,
-    try_plan,
     via_error,
 )
-from ._via_actions import DURATION_RANGE, ViaFrame, duration_scale
+from ._via_actions import PlannedAction, ViaActions, ViaFrame
 from ._world import Obstacle, SimWorld
 
-__all__ = ["VIA_REWARD_WEIGHTS", "Scenario", "ViaPointTask"]
+__all__ = ["VIA_REWARD_WEIGHTS", "Scenario", "ViaPointTask", "via_info_keys"]
 
 #: Default reward weights of the via-point tasks (see the env docstrings).
 VIA_REWARD_WEIGHTS = MappingProxyType(
@@ -56,6 +60,36 @@ VIA_REWARD_WEIGHTS = MappingProxyType(
     }
 )
 
+#: ``info`` keys of every via-point step, in order (plus :data:`_DURATION_KEYS`
+#: with a duration entry and ``log`` with ``return_log=True``).
+_STEP_KEYS = (
+    "success",
+    "collision",
+    "contact",
+    "min_clearance",
+    "clearances",
+    "penetration",
+    "duration",
+    "tracking_rms",
+    "final_error",
+    "via_error",
+    "joint_limit_violation",
+    "acceleration_cost",
+    "jerk_cost",
+    "infeasible",
+    "message",
+    "invalid_action",
+    "invalid_reason",
+    "vias",
+    "reward_terms",
+)
+_DURATION_KEYS = ("minimum_duration", "duration_stretch")
+
+
+def via_info_keys(*, duration_action: bool, return_log: bool) -> frozenset[str]:
+    """The ``info`` keys every step of a via-point env returns, for its settings."""
+    return frozenset(_STEP_KEYS + (_DURATION_KEYS if duration_action else ()) + (("log",) if return_log else ()))
+
 
 @dataclass
 class Scenario:
@@ -65,7 +99,7 @@ class Scenario:
     goal: np.ndarray
     obstacles: list[Obstacle]  # in slot order
     blocked: bool | None  # does the straight move collide (None: not classified)
-    witness: np.ndarray | None = None  # an action known to succeed (kinematically), if one was searched
+    witness: np.ndarray | None = None  # an action of the env's own action space known to succeed kinematically
     line_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
     line_fraction: np.ndarray = field(default_factory=lambda: np.zeros(0))
     line_escape: np.ndarray = field(
@@ -83,7 +117,7 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     :meth:`_execute`.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4, "autoreset_mode": AutoresetMode.SAME_STEP}
 
     action_space: gym.spaces.Box[np.float32]
     observation_space: gym.spaces.Box[np.float32]
@@ -138,46 +172,36 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.weights = merge_weights(VIA_REWARD_WEIGHTS, reward_weights)
         lower, upper = np.asarray(robot.joint_limits, dtype=float).T
         self.frame = ViaFrame(via_frame, lower, upper, float(via_range))
-        self.v_max = float(speed_fraction) * np.asarray(robot.velocity_limits, dtype=float)
+        v_limit = np.asarray(robot.velocity_limits, dtype=float)
+        self.v_max = float(speed_fraction) * v_limit
         self.acc = positive_per_joint("max_acceleration", max_acceleration, robot.n_joints).copy()
-        size = self.n_vias * robot.n_joints + int(self.duration_action)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (size,), np.float32)
+        #: How this env's actions become trajectories (:class:`~._via_actions.ViaActions`).
+        self.actions = ViaActions(
+            self.frame, self.n_vias, planner, self.v_max, v_limit, self.acc, duration_action=self.duration_action
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.actions.size,), np.float32)
+        self._info_keys = via_info_keys(duration_action=self.duration_action, return_log=self.return_log)
         self._scenario: Scenario | None = None
         self._last_path: np.ndarray | None = None
         self._last_vias: np.ndarray | None = None
 
     # --------------------------------------------------------------- actions
     def decode(self, action: np.ndarray, start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, float]:
-        """Via points ``(K, n)`` and the duration scale of a checked action."""
-        n = self.robot.n_joints
-        block = np.asarray(action[: self.n_vias * n], dtype=float).reshape(self.n_vias, n)
-        scale = duration_scale(action[-1]) if self.duration_action else 1.0
-        return self.frame.vias(block, start, goal), scale
+        """Via points ``(K, n)`` and the asked duration stretch (NaN without a duration entry) of a checked action."""
+        return self.actions.decode(action, start, goal)
 
-    def encode(self, vias: np.ndarray, start: np.ndarray, goal: np.ndarray, scale: float = 1.0) -> np.ndarray:
-        """The action (float32) that asks for ``vias`` (and ``scale``), as far as the Box allows."""
-        block = self.frame.actions(vias, start, goal).reshape(-1)
-        if self.duration_action:
-            lo, hi = DURATION_RANGE
-            block = np.append(block, np.log2(np.clip(scale, lo, hi)))
-        return block.astype(np.float32)
+    def encode(self, vias: np.ndarray, start: np.ndarray, goal: np.ndarray, stretch: float | None = None) -> np.ndarray:
+        """The action (float32) that asks for ``vias`` (and ``stretch`` x the minimum time, default the nominal duration)."""
+        return self.actions.encode(vias, start, goal, stretch)
 
     def straight_action(self) -> np.ndarray:
-        """The action whose vias lie evenly on the straight joint-space line of this episode."""
+        """The action whose vias lie evenly on the straight joint-space line of this episode (nominal duration)."""
         s = self._require_scenario()
-        fractions = np.arange(1, self.n_vias + 1)[:, None] / (self.n_vias + 1)
-        return self.encode(s.start + fractions * (s.goal - s.start), s.start, s.goal)
+        return self.actions.straight(s.start, s.goal)
 
-    def plan(
-        self, action: np.ndarray, start: np.ndarray, goal: np.ndarray
-    ) -> tuple[Trajectory | None, str | None, np.ndarray, float]:
-        """``(trajectory or None, message, vias, scale)`` for a checked action."""
-        vias, scale = self.decode(action, start, goal)
-        points = np.vstack([start, vias, goal])
-        trajectory, message = try_plan(
-            lambda: plan_through(points, self.planner, v_max=self.v_max, acc=self.acc, duration_scale=scale)
-        )
-        return trajectory, message, vias, scale
+    def plan(self, action: np.ndarray, start: np.ndarray, goal: np.ndarray) -> PlannedAction:
+        """``(trajectory or None, message, vias, stretch, minimum_duration)`` for a checked action."""
+        return self.actions.plan(action, start, goal)
 
     # ------------------------------------------------------------------ step
     def _require_scenario(self) -> Scenario:
@@ -189,22 +213,26 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         scenario = self._require_scenario()
         checked = check_action(action, self.action_space)
         info = self._blank_info(checked)
-        outcome = trajectory = None
+        outcome = None
         if checked.value is not None:
-            trajectory, message, vias, scale = self.plan(checked.value, scenario.start, scenario.goal)
-            info.update(vias=vias, duration_scale=scale)
-            self._last_vias = vias
-            if trajectory is None:
-                info.update(infeasible=True, message=message)
+            planned = self.plan(checked.value, scenario.start, scenario.goal)
+            info["vias"] = planned.vias
+            if self.duration_action:
+                info.update(minimum_duration=planned.minimum_duration, duration_stretch=planned.stretch)
+            self._last_vias = planned.vias
+            if planned.trajectory is None:
+                info.update(infeasible=True, message=planned.message)
             else:
-                log, keys, grounded = self._execute(trajectory)
+                log, keys, grounded = self._execute(planned.trajectory)
                 outcome = outcome_from_log(log, keys, acc_ref=self.acc, grounded_links=grounded)
-                info.update(self._outcome_info(outcome, trajectory, vias))
+                info.update(self._outcome_info(outcome, planned.trajectory, planned.vias))
                 if self.return_log:
                     info["log"] = log
                 self._last_path = log.q
         terms = self._reward_terms(info, outcome)
         info["reward_terms"] = terms
+        if info.keys() != self._info_keys:  # a broken promise to vector envs and loggers: fail loudly
+            raise RuntimeError(f"internal error: info keys {sorted(info)} differ from {sorted(self._info_keys)}")
         q, qd = (
             (scenario.start, np.zeros_like(scenario.start)) if outcome is None else (outcome.final_q, outcome.final_qd)
         )
@@ -214,25 +242,32 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return obs, float(sum(terms.values())), True, False, info
 
     def _blank_info(self, checked: CheckedAction) -> dict[str, Any]:
-        # nothing executed yet: the arm stays at the start, near nothing (no NaN: check_env compares infos)
-        return {
+        # nothing executed: the arm stays at rest at the start; what only a motion defines is NaN
+        info: dict[str, Any] = {
             "success": False,
             "collision": False,
             "contact": "",
             "min_clearance": math.inf,
             "clearances": np.full(self.max_obstacles, math.inf),
+            "penetration": math.nan,
             "duration": 0.0,
             "tracking_rms": 0.0,
             "final_error": self._goal_error(self._require_scenario().start),
-            "via_error": 0.0,
+            "via_error": math.nan,
             "joint_limit_violation": False,
+            "acceleration_cost": math.nan,
+            "jerk_cost": math.nan,
             "infeasible": False,
             "message": "",
             "invalid_action": checked.invalid,
             "invalid_reason": checked.reason or "",
             "vias": np.full((self.n_vias, self.robot.n_joints), np.nan),
-            "duration_scale": 1.0,
         }
+        if self.duration_action:
+            info.update(minimum_duration=math.nan, duration_stretch=math.nan)
+        if self.return_log:
+            info["log"] = None
+        return info
 
     def _outcome_info(self, outcome: Outcome, trajectory: Trajectory, vias: np.ndarray) -> dict[str, Any]:
         error = self._goal_error(outcome.final_q)
@@ -253,19 +288,26 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         }
 
     def _reward_terms(self, info: dict[str, Any], outcome: Outcome | None) -> dict[str, float]:
+        # every term on every step: one not charged is 0
         w = self.weights
         terms = {
             "invalid": -w["invalid"] * float(info["invalid_action"]),
             "infeasible": -w["infeasible"] * float(info["infeasible"]),
+            "success": w["success"] * float(info["success"]),
         }
-        if outcome is not None:
-            terms["success"] = w["success"] * float(info["success"])
+        if outcome is None:
+            terms.update(dict.fromkeys(OUTCOME_TERMS, 0.0))
+        else:
             terms.update(outcome_penalties(w, outcome))
         return terms
 
     def _goal_error(self, q: np.ndarray) -> float:
         """Distance to the goal that ``goal_tolerance`` is compared with (joint-space norm, rad, by default)."""
         return float(np.linalg.norm(q - self._require_scenario().goal))
+
+    def info_keys(self) -> frozenset[str]:
+        """The keys of every step's ``info`` for this env's settings."""
+        return self._info_keys
 
     # ----------------------------------------------------------------- reset
     def reset(

@@ -7,6 +7,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from ..planning import Trajectory, lspb_via
@@ -42,6 +43,7 @@ DEFAULT_ACCELERATION_LIMITS = {"planar2r": (15.0, 30.0), "kuka_iiwa": 10.0, "pan
 _MIN_FRACTION = 0.1  # the smallest acceleration the action can ask for, as a fraction of the limit
 _MAX_STRETCH = 3.0  # the longest duration, as a multiple of the minimum time
 _SPEED_CAP = 3.0  # rad/s: URDF speeds above this are capped for planning
+_RUN_TERMS = ("success", "duration", "saturation", "tracking", "overshoot", "joint_limits")  # charged by a run
 
 
 class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
@@ -87,14 +89,20 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ``home +- 0.6`` rad); ``options`` may fix ``"start"``, ``"goal"``,
     ``"vias"``.
 
-    **Episode end**: after one step (terminated).
+    **Episode end**: after one step (terminated; through ``gymnasium.make``
+    also truncated, by the ``TimeLimit`` of the spec's
+    ``max_episode_steps=1``).
 
     **info**: ``success``, ``duration``, ``minimum_duration``,
     ``saturation``, ``peak_torque_ratio`` (largest |torque| / effort
     limit), ``tracking_rms``, ``overshoot``, ``final_error``,
     ``accelerations``, ``infeasible``, ``message``, ``invalid_action``,
-    ``invalid_reason``, ``joint_limit_violation``, ``reward_terms``, and
-    ``log`` when ``return_log=True``.
+    ``invalid_reason``, ``joint_limit_violation``, ``reward_terms`` (every
+    term, 0 where not charged), and ``log`` when ``return_log=True`` (None
+    when nothing ran): the same keys after every step. When nothing ran,
+    the arm stayed at the start: zero duration, saturation, torque,
+    tracking error and overshoot, ``final_error`` the whole move, and
+    ``accelerations`` NaN for an unusable action.
 
     **Arguments**: ``robot="planar2r"`` (or ``"kuka_iiwa"``, ``"panda"``,
     ``"xarm6"``), ``n_vias=0``, ``physics=True``, ``acceleration_limits``
@@ -102,9 +110,15 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ``goal_tolerance=0.02`` (rad), ``reward_weights=None``,
     ``control="position"``, ``return_log=False``, ``render_mode``,
     ``render_size=(320, 240)``.
+
+    **Version History**
+
+    * v0, issue K: ``reward_terms`` always holds every term, ``log`` is
+      always there with ``return_log=True``; the spec has
+      ``max_episode_steps=1``.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4, "autoreset_mode": AutoresetMode.SAME_STEP}
 
     action_space: gym.spaces.Box[np.float32]
     observation_space: gym.spaces.Box[np.float32]
@@ -250,8 +264,12 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             "invalid_reason": checked.reason or "",
             "joint_limit_violation": False,
         }
+        if self.return_log:
+            info["log"] = None  # nothing executed (yet)
         w = self.weights
-        terms = {"invalid": -w["invalid"] * float(checked.invalid)}
+        # every term on every step: one not charged is 0
+        terms = {"invalid": -w["invalid"] * float(checked.invalid), "infeasible": 0.0}
+        terms.update(dict.fromkeys(_RUN_TERMS, 0.0))
         if checked.value is not None:
             acc, stretch = self.decode(checked.value)
             info["accelerations"] = acc

@@ -19,7 +19,8 @@ from ..sim.kinematic import execute_kinematic
 from ..validation import choice, count_range, finite, in_range, positive_array
 from ._common import CLEARANCE_CAP
 from ._planar import analytic_log, with_planar_clearance
-from ._planar_task import MAX_DRAWS, OBSTACLE_RADII, PlanarTask
+from ._planar_task import MAX_DRAWS, OBSTACLE_RADII, WITNESS_MARGIN, PlanarTask
+from ._via_actions import ViaActions
 from ._via_task import Scenario, ViaPointTask
 from ._world import SimWorld
 
@@ -106,14 +107,21 @@ class ViaPoint2REnv(ViaPointTask):
                         line start -> goal by ``a * via_range * (hi - lo) / 2``
                         (zero action = straight move); ``"absolute"``: ``a``
                         maps linearly onto ``[lo, hi]``. Clipped to the limits.
-    last (optional)     with ``duration_action=True``: the nominal timing is
-                        scaled by ``2**a`` (0.5 to 2); squeezing may make the
-                        plan infeasible.
+    last (optional)     with ``duration_action=True``: the duration,
+                        ``T = T_min (1 + (a + 1) / 2 * 2)``, from the path's
+                        minimum time ``T_min`` at the arm's speed limits
+                        (3 rad/s) and ``max_acceleration`` (``a = -1``) to
+                        ``3 T_min`` (``a = 1``); every value is feasible.
     ==================  ==========================================================
 
-    Nominal timing: ``lspb_via(v_max=speed_fraction * 3 rad/s,
-    acc=max_acceleration)``; cubic and quintic segments get durations whose
-    peaks meet the same speed and acceleration.
+    Nominal timing (no duration entry): ``lspb_via(v_max=speed_fraction *
+    3 rad/s, acc=max_acceleration)``; cubic and quintic segments get
+    durations whose peaks meet the same speed and acceleration. ``T_min``
+    plans the same path at the full speed limits
+    (:func:`~robotraj_gym.envs._common.minimum_durations`; for LSPB the
+    shortest timing found whose blends fit and whose speeds stay within the
+    limits); :mod:`robotraj_gym.envs._via_actions` explains why stretching
+    it never fails. ``straight_action()`` asks for the nominal duration.
 
     **Observation space**: ``Box(float32, (10 + 9 * max_obstacles,))``,
     ``max_obstacles = n_obstacles[1]``; values are clipped into the bounds.
@@ -152,24 +160,57 @@ class ViaPoint2REnv(ViaPointTask):
     ``info["reward_terms"]`` holds every term.
 
     **Starting state**: at rest at the start configuration; start, goal and
-    1-3 obstacles drawn from the reset seed (``options`` may fix
+    1-3 obstacles drawn from the reset seed. The draw depends on the seed
+    and the world settings only (``n_obstacles``, ``obstacle_radii``,
+    ``collision_share``), not on the action settings (``n_vias``,
+    ``via_frame``, ``via_range``, ``planner``, ``duration_action``,
+    ``speed_fraction``, ``max_acceleration``): the same seeds give the same
+    episodes in every setting, and :class:`SequentialVia2REnv` gets them
+    too (how: :mod:`robotraj_gym.envs._planar_task`). ``options`` may fix
     ``"start"``, ``"goal"`` (rad, (2,)), ``"obstacles"`` (rows x, y, r in m)
     or the episode type ``"blocked"`` (bool)). ``reset``'s info has
     ``blocked`` (does the straight move collide; for given obstacles, whether
     the straight segment touches one, without a margin) and ``n_obstacles``.
 
-    **Episode end**: always after one step (terminated). An invalid action
-    that cannot be used (NaN, inf, wrong size) executes nothing; one that is
-    merely out of the Box is clipped, executed and penalised; an infeasible
-    plan executes nothing and ``info["message"]`` has the planner's reason.
+    **Episode end**: always after one step (terminated; the spec's
+    ``max_episode_steps`` is 1, so through ``gymnasium.make`` the
+    ``TimeLimit`` wrapper marks that step truncated as well). An invalid
+    action that cannot be used (NaN, inf, wrong size) executes nothing; one
+    that is merely out of the Box is clipped, executed and penalised; an
+    infeasible plan executes nothing and ``info["message"]`` has the
+    planner's reason.
 
-    **info** after the step: ``success``, ``collision``, ``contact`` (the
-    first contact), ``min_clearance`` and ``clearances`` (per slot, m),
-    ``duration``, ``tracking_rms``, ``final_error``, ``via_error``,
-    ``joint_limit_violation``, ``infeasible``, ``message``,
-    ``invalid_action``, ``invalid_reason``, ``vias``, ``duration_scale``,
-    ``reward_terms``, and ``log`` (the :class:`~robotraj_gym.sim.ExecutionLog`)
-    when ``return_log=True``.
+    **info**: the same keys after every step, whether the action ran, was
+    refused by the planner or could not be used (``env.unwrapped.info_keys()``).
+    When nothing ran the arm stayed at rest at the start; the last column
+    gives the value then.
+
+    =========================  ============================================  ==============
+    key                        meaning                                       nothing ran
+    =========================  ============================================  ==============
+    ``success``                goal within ``goal_tolerance``, no collision  False
+    ``collision``              any contact (obstacle, self, floor)           False
+    ``contact``                the first contact, in words                   ""
+    ``min_clearance``          smallest obstacle clearance (m, capped 2)     inf
+    ``clearances``             per obstacle slot (m; empty slots inf)        all inf
+    ``penetration``            deepest penetration (m)                       NaN
+    ``duration``               of the motion (s)                             0.0
+    ``tracking_rms``           tracking error RMS (rad)                      0.0
+    ``final_error``            distance to the goal at the end (rad)         the start's
+    ``via_error``              largest via point miss (rad)                  NaN
+    ``joint_limit_violation``  a position or speed limit exceeded            False
+    ``acceleration_cost``      mean (qdd / acc)^2 of the setpoints           NaN
+    ``jerk_cost``              mean (delta qdd / acc)^2 between ticks        NaN
+    ``infeasible``             the planner refused (``message`` says why)    (the step's)
+    ``message``                the planner's reason, or ""                   (the step's)
+    ``invalid_action``         NaN, inf, wrong size or out of the Box        (the step's)
+    ``invalid_reason``         what was wrong, or ""                         (the step's)
+    ``vias``                   the via points planned (rad, ``(K, 2)``)      NaN if unusable
+    ``reward_terms``           every reward term (0 where not charged)       all keys
+    ``minimum_duration``       with ``duration_action``: ``T_min`` (s)       NaN if unusable
+    ``duration_stretch``       with ``duration_action``: T / T_min asked     NaN if unusable
+    ``log``                    with ``return_log``: the ExecutionLog         None
+    =========================  ============================================  ==============
 
     **Arguments**: ``n_vias=2``, ``planner="lspb_via"`` (or ``"cubic_via"``,
     ``"quintic_via"``), ``via_frame="line"``, ``via_range=1.0``,
@@ -183,6 +224,21 @@ class ViaPoint2REnv(ViaPointTask):
     ``control="position"`` (the simulator's), ``return_log=False``,
     ``render_mode`` (``"rgb_array"``: top view, headless; ``"human"``:
     PyBullet's window), ``render_size=(320, 240)``.
+
+    **Version History**
+
+    * v0, issue K: the episode drawn for a seed no longer depends on the
+      action settings (before, 12 of 100 held-out seeds gave other episodes
+      with ``via_range=0.5``, 18 with ``0.3``); the duration entry maps onto
+      ``[T_min, 3 T_min]`` instead of ``2**a`` times the nominal timing
+      (whose lower half was infeasible with LSPB: ``a = -1`` in 100 of 100
+      episodes); ``info`` has the same keys on every step (``penetration``,
+      ``acceleration_cost``, ``jerk_cost`` were missing when nothing ran;
+      ``duration_scale`` is replaced by ``minimum_duration`` and
+      ``duration_stretch``; ``via_error`` is NaN, not 0, when nothing ran);
+      ``reward_terms`` always holds every term; the spec has
+      ``max_episode_steps=1``. Episodes with the default settings are
+      unchanged.
     """
 
     def __init__(
@@ -232,7 +288,9 @@ class ViaPoint2REnv(ViaPointTask):
 
     # ----------------------------------------------------------------- reset
     def _new_scenario(self, options: dict[str, Any]) -> Scenario:
-        return new_planar_scenario(self, options)
+        scenario = draw_planar_scenario(self.task, self.np_random, options)
+        scenario.witness = own_witness(self.actions, self.task, scenario)
+        return scenario
 
     def _observe(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float32]:
         return planar_observation(
@@ -290,22 +348,30 @@ def _option_array(options: dict, name: str, shape: tuple):
     return value
 
 
-def new_planar_scenario(env, options: dict) -> Scenario:
-    """An episode for a 2R env (``env.task``, its planner and action space) from ``env.np_random``."""
-    task, rng = env.task, env.np_random
+def draw_planar_scenario(task: PlanarTask, rng, options: dict) -> Scenario:
+    """An episode of the 2R world ``task`` drawn from ``rng`` (how: :mod:`._planar_task`).
+
+    What is drawn and how much of ``rng`` it consumes depend on the random
+    state, ``task`` (arm, obstacle counts and radii, ``collision_share``) and
+    ``options`` alone: every planned check uses ``task.reference``, never an
+    env's action settings. ``witness`` is left to the env
+    (:func:`own_witness`); the reference's is ``extra["reference_witness"]``.
+    """
+    reference = task.reference
     start, goal = _option_array(options, "start", (2,)), _option_array(options, "goal", (2,))
     given = options.get("obstacles")
     if given is not None:
         table = finite("options['obstacles']", given).reshape(-1, 3)
-        if not 1 <= len(table) <= env.max_obstacles:
+        slots = task.n_obstacles[1]
+        if not 1 <= len(table) <= slots:
             raise ValueError(
-                f"options['obstacles'] must have 1..{env.max_obstacles} rows (x, y, r), got {len(table)} rows: {given!r}"
+                f"options['obstacles'] must have 1..{slots} rows (x, y, r), got {len(table)} rows: {given!r}"
             )
         positive_array("the radii r of options['obstacles']", table[:, 2])
         drawn = task.draw_endpoints(rng)
         start = drawn[0] if start is None else start
         goal = drawn[1] if goal is None else goal
-        return _scenario(env, start, goal, table[:, :2], table[:, 2], None, None)
+        return _scenario(task, start, goal, table[:, :2], table[:, 2], None)
     wanted = options.get("blocked")
     blocked = (
         bool(rng.random() < task.collision_share) if wanted is None else bool(wanted)
@@ -318,52 +384,84 @@ def new_planar_scenario(env, options: dict) -> Scenario:
         if drawn is None:
             continue
         centers, radii, blocker = drawn
-        candidate = _scenario(env, s, g, centers, radii, blocked, None)
-        straight = env.straight_action()
-        straight_q = _trajectory_q(env, straight, s, g)
+        candidate = _scenario(task, s, g, centers, radii, blocked)
+        straight = reference.straight(s, g)
+        straight_q = _trajectory_q(reference, straight, s, g)
         if straight_q is None or not task.straight_ok(centers, radii, blocker, straight_q):
             continue
-        witness = straight if not blocked else _search_witness(env, rng, s, g, centers, radii)
+        witness = straight if not blocked else _search_witness(reference, task, rng, s, g, centers, radii)
         if witness is not None:
-            candidate.witness = witness
+            candidate.extra["reference_witness"] = witness
             return candidate
     if candidate is None:  # not one draw placed its obstacles: keep the last endpoints, obstacles out of the way
-        candidate = _scenario(env, s, g, np.array([[0.0, -2.0]]), np.array([task.radii[0]]), None, None)
+        candidate = _scenario(task, s, g, np.array([[0.0, -2.0]]), np.array([task.radii[0]]), None)
     return candidate
 
 
-def _scenario(env, start, goal, centers, radii, blocked, witness) -> Scenario:
-    clear, frac, escape = env.task.line_features(start, goal, centers, radii)
-    scenario = Scenario(
+def own_witness(actions: ViaActions, task: PlanarTask, scenario: Scenario) -> np.ndarray | None:
+    """An action of ``actions`` (an env's settings) that takes the arm around ``scenario``'s obstacles, or None.
+
+    The reference's witness when the settings are the reference's; else the
+    first of these that clears every obstacle by 2 cm, tick by tick, planned
+    with ``actions``: the env's straight action, the reference witness's
+    via polyline resampled at the env's number of via points, then the
+    ranked detours of the reference search. No random draws: the env's
+    random stream stays the reference's.
+    """
+    reference = scenario.extra.get("reference_witness")
+    if reference is None:  # obstacles given in options, or a draw that never succeeded: nothing was searched
+        return None
+    if actions.same_as(task.reference):
+        return reference
+    s, g = scenario.start, scenario.goal
+    centers, radii = scenario.extra["centers"], scenario.extra["radii"]
+
+    def clears(action) -> bool:
+        q = _trajectory_q(actions, action, s, g)
+        return q is not None and float(task.clearances(q, centers, radii).min()) >= WITNESS_MARGIN
+
+    polyline = np.vstack([s, task.reference.decode(reference, s, g)[0], g])
+    for candidate in (actions.straight(s, g), actions.encode(_resampled(polyline, actions.n_vias), s, g)):
+        if clears(candidate):
+            return candidate
+    return _search_witness(actions, task, None, s, g, centers, radii)
+
+
+def _resampled(polyline: np.ndarray, k: int) -> np.ndarray:
+    """``k`` points on ``polyline`` evenly in its point index (its own interior points when it has ``k``)."""
+    u = np.arange(1, k + 1) * (len(polyline) - 1) / (k + 1)
+    i = np.minimum(np.floor(u).astype(int), len(polyline) - 2)
+    return polyline[i] + (u - i)[:, None] * (polyline[i + 1] - polyline[i])
+
+
+def _scenario(task: PlanarTask, start, goal, centers, radii, blocked) -> Scenario:
+    clear, frac, escape = task.line_features(start, goal, centers, radii)
+    return Scenario(
         start=np.array(start, dtype=float),
         goal=np.array(goal, dtype=float),
-        obstacles=env.task.obstacles(centers, radii),
+        obstacles=task.obstacles(centers, radii),
         blocked=blocked if blocked is not None else bool((clear < 0.0).any()),
-        witness=witness,
         line_clearance=clear,
         line_fraction=frac,
         line_escape=escape,
         extra={"centers": np.array(centers, dtype=float).reshape(-1, 2), "radii": np.array(radii, dtype=float)},
     )
-    env._scenario = scenario  # the straight action and the witness search read it
-    return scenario
 
 
-def _trajectory_q(env, action, start, goal):
-    trajectory, _, _, _ = env.plan(action, start, goal)
+def _trajectory_q(actions: ViaActions, action, start, goal):
+    trajectory = actions.plan(action, start, goal).trajectory
     return None if trajectory is None else trajectory.sample(SERVO_PERIOD).q
 
 
-def _search_witness(env, rng, start, goal, centers, radii):
-    task = env.task
-    base = start + (np.arange(1, env.n_vias + 1)[:, None] / (env.n_vias + 1)) * (goal - start)
-    offsets = task.detour_offsets(env.frame.half_range, env.frame.via_range)
-    candidates = [env.encode(base + offset, start, goal) for offset in offsets]
-    polylines = np.array([np.vstack([start, env.decode(a, start, goal)[0], goal]) for a in candidates])
+def _search_witness(actions: ViaActions, task: PlanarTask, rng, start, goal, centers, radii):
+    base = actions.straight_vias(start, goal)
+    offsets = task.detour_offsets(actions.frame.half_range, actions.frame.via_range)
+    candidates = [actions.encode(base + offset, start, goal) for offset in offsets]
+    polylines = np.array([np.vstack([start, actions.decode(a, start, goal)[0], goal]) for a in candidates])
     screen = task.polyline_clearance(polylines, centers, radii)
 
     def clearance_of(action):
-        q = _trajectory_q(env, action, start, goal)
+        q = _trajectory_q(actions, action, start, goal)
         return -math.inf if q is None else float(task.clearances(q, centers, radii).min())
 
     return task.find_witness(rng, candidates, screen, clearance_of)

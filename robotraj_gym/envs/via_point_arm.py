@@ -15,6 +15,7 @@ from ..sim import ExecutionLog
 from ..sim.kinematic import execute_kinematic, link_positions, pose_contacts, resting_links
 from ..validation import choice, count_range, in_range
 from ._common import CLEARANCE_CAP, Outcome, outcome_from_log
+from ._via_actions import ViaActions, ViaFrame
 from ._via_task import Scenario, ViaPointTask
 from ._world import Obstacle, SimWorld
 
@@ -31,6 +32,10 @@ _MOVE = (0.6, 1.4)  # joint-space distance (rad) between start and goal
 _DECISION_MARGIN = 0.03  # the straight move penetrates (blocked) or clears (free) by this (m)
 _DRAWS = 12  # episode draws before the conditions are given up
 _WITNESS_TRIES = 4
+# The action settings the straight move of every episode is checked with (the env's defaults), whatever the env's own.
+_REFERENCE_N_VIAS = 2
+_REFERENCE_SPEED_FRACTION = 0.5
+_REFERENCE_ACCELERATION = 4.0  # rad/s^2
 _OBSTACLE_FEATURES = 9  # kind, x, y, z, size x, y, z, present, line clearance
 
 
@@ -75,10 +80,16 @@ class ViaPointArmEnv(ViaPointTask):
     with probability ``collision_share`` one obstacle sits on a link at a
     random instant of the straight move (so it collides, by at least 3 cm),
     the others beside the moving links, 3 cm clear of the straight move.
-    Checked kinematically in PyBullet (every tick). A detour is looked for
-    (four random common offsets of the via points) and kept in
-    ``env.unwrapped.scenario.witness`` when found, but unlike the 2R task an
-    episode is not guaranteed to have one. ``options``: ``"start"``,
+    Checked kinematically in PyBullet (every tick), with the straight move of
+    fixed reference settings (this env's defaults: 2 via points, ``lspb_via``,
+    half the speed limits, 4 rad/s^2), so the episode drawn for a seed
+    depends on the seed, the robot, ``goal``, ``n_obstacles`` and
+    ``collision_share`` only, not on the action settings. A detour is looked
+    for in the env's own action space (four random common offsets of the via
+    points, all four always drawn, so the random stream does not depend on
+    which one works) and kept in ``env.unwrapped.scenario.witness`` when
+    found, but unlike the 2R task an episode is not guaranteed to have one.
+    ``options``: ``"start"``,
     ``"goal"`` (rad), ``"obstacles"`` (list of ``{"kind": "sphere",
     "position": (x, y, z), "radius": r}`` or ``{"kind": "box", "position":
     ..., "half_extents": ...}``), ``"blocked"`` (bool).
@@ -91,6 +102,13 @@ class ViaPointArmEnv(ViaPointTask):
     (rad), ``position_tolerance=0.02`` (m), ``reward_weights=None``,
     ``control="position"``, ``return_log=False``, ``render_mode``,
     ``render_size=(320, 240)``.
+
+    **Version History**
+
+    * v0, issue K: as :class:`ViaPoint2REnv`'s (episodes independent of the
+      action settings, the duration entry on ``[T_min, 3 T_min]``, the same
+      ``info`` keys on every step, ``max_episode_steps=1`` in the spec); the
+      witness search always draws its four directions.
     """
 
     def __init__(
@@ -145,6 +163,16 @@ class ViaPointArmEnv(ViaPointTask):
         self.position_tolerance = float(position_tolerance)
         self._resting = resting_links(self._world.sim)
         self.observation_space = self._observation_space()
+        v_limit = np.asarray(self.robot.velocity_limits, dtype=float)
+        #: The fixed settings the straight move is classified with (the env's defaults; the frame does not matter).
+        self.reference = ViaActions(
+            ViaFrame("line", self.frame.lower, self.frame.upper, 0.5),
+            _REFERENCE_N_VIAS,
+            "lspb_via",
+            _REFERENCE_SPEED_FRACTION * v_limit,
+            v_limit,
+            np.full(v_limit.size, _REFERENCE_ACCELERATION),
+        )
 
     @property
     def scenario(self) -> Scenario | None:
@@ -270,7 +298,7 @@ class ViaPointArmEnv(ViaPointTask):
         end = self._goal_configuration(start, goal) if self.goal_kind == "position" else goal
         scenario = Scenario(start=start, goal=end, obstacles=obstacles, blocked=None, extra={"target": target})
         self._scenario = scenario
-        trajectory, _, _, _ = self.plan(self.straight_action(), start, end)
+        trajectory = self.reference.plan(self.reference.straight(start, end), start, end).trajectory
         keys = self._world.obstacle_ids()
         if trajectory is None:
             scenario.line_clearance, scenario.blocked, scenario.extra["decided"] = np.zeros(len(keys)), False, False
@@ -294,14 +322,13 @@ class ViaPointArmEnv(ViaPointTask):
             return goal
 
     def _witness(self, rng, scenario) -> np.ndarray | None:
-        base = scenario.start + (np.arange(1, self.n_vias + 1)[:, None] / (self.n_vias + 1)) * (
-            scenario.goal - scenario.start
-        )
-        for _ in range(_WITNESS_TRIES):
-            direction = rng.normal(size=base.shape[1])
+        # every direction is drawn before any is tried: the random stream does not depend on which one works
+        directions = rng.normal(size=(_WITNESS_TRIES, self.robot.n_joints))
+        base = self.actions.straight_vias(scenario.start, scenario.goal)
+        for direction in directions:
             offset = 0.5 * self.frame.via_range * self.frame.half_range * direction / np.linalg.norm(direction)
             action = self.encode(base + offset, scenario.start, scenario.goal)
-            trajectory, _, _, _ = self.plan(action, scenario.start, scenario.goal)
+            trajectory = self.plan(action, scenario.start, scenario.goal).trajectory
             if trajectory is None:
                 continue
             log = execute_kinematic(self._world.sim, trajectory)

@@ -1,4 +1,12 @@
-"""Evaluate a policy (a trained model or a baseline) on held-out seeds, with 95% intervals."""
+"""Evaluate a policy (a trained model or a baseline) on held-out seeds, with 95% intervals.
+
+Every number describes a whole episode, however many steps it took
+(``SequentialVia2R-v0`` runs one segment per step): success is the last
+step's, a collision, an infeasible plan or an invalid action on any step
+counts, the duration is the sum of the steps' durations and the tracking
+error the RMS over the whole motion (each step's RMS weighted by its
+duration).
+"""
 
 from __future__ import annotations
 
@@ -24,6 +32,8 @@ Policy = Callable[[np.ndarray, object], np.ndarray]
 
 @dataclass(frozen=True)
 class Episode:
+    """One episode's outcome, over all its steps (see the module docstring)."""
+
     seed: int
     success: bool
     collision: bool
@@ -120,29 +130,44 @@ def run_episodes(
     try:
         for seed in seeds:
             obs, _ = env.reset(seed=int(seed))
-            info: dict[str, Any] = {}
-            total, steps, done = 0.0, 0, False
-            while not done and steps < max_steps:
+            infos: list[dict[str, Any]] = []
+            total, done = 0.0, False
+            while not done and len(infos) < max_steps:
                 obs, reward, terminated, truncated, info = env.step(policy(obs, env.unwrapped))
                 total += float(reward)
-                steps += 1
+                infos.append(info)
                 done = terminated or truncated
-            episodes.append(
-                Episode(
-                    seed=int(seed),
-                    success=bool(info.get("success", False)),
-                    collision=bool(info.get("collision", False)),
-                    infeasible=bool(info.get("infeasible", False)),
-                    invalid=bool(info.get("invalid_action", False)),
-                    duration=float(info.get("duration", float("nan"))),
-                    tracking_rms=float(info.get("tracking_rms", float("nan"))),
-                    episode_return=total,
-                    steps=steps,
-                )
-            )
+            episodes.append(_episode(int(seed), infos, total))
     finally:
         env.close()
     return episodes
+
+
+def _episode(seed: int, infos: Sequence[dict[str, Any]], episode_return: float) -> Episode:
+    """An :class:`Episode` from the infos of its steps, in order."""
+
+    def flag(key: str) -> bool:
+        return any(bool(info.get(key, False)) for info in infos)
+
+    durations = np.array([float(info.get("duration", math.nan)) for info in infos])
+    rms = np.array([float(info.get("tracking_rms", math.nan)) for info in infos])
+    moved = durations > 0.0  # steps that executed a motion (NaN compares False)
+    duration = float(durations[moved].sum()) if infos else math.nan
+    if moved.any() and np.isfinite(rms[moved]).all():
+        tracking = float(np.sqrt(np.sum(rms[moved] ** 2 * durations[moved]) / durations[moved].sum()))
+    else:  # nothing moved (or no step said how well it tracked): a plain mean of what there is
+        tracking = float(np.nanmean(rms)) if np.isfinite(rms).any() else math.nan
+    return Episode(
+        seed=seed,
+        success=bool(infos[-1].get("success", False)) if infos else False,
+        collision=flag("collision"),
+        infeasible=flag("infeasible"),
+        invalid=flag("invalid_action"),
+        duration=duration,
+        tracking_rms=tracking,
+        episode_return=episode_return,
+        steps=len(infos),
+    )
 
 
 def summarise(name: str, env_id: str, episodes: Sequence[Episode]) -> Evaluation:

@@ -8,6 +8,11 @@ joint space, generates the desired position and velocity every
   planar 2R of Example 7.1, the KUKA iiwa, the Franka Panda or the xArm6)
   and obstacles (:meth:`~Simulator.add_sphere`, :meth:`~Simulator.add_box`);
   :meth:`~Simulator.reset` restores a saved state instead of reloading.
+  Obstacle shapes are made once per size (rounded to :data:`SIZE_QUANTUM`)
+  and colour and shared (:class:`ShapeCache`), and removed obstacle bodies
+  are parked and reused (:class:`ObstacleBodies`): PyBullet frees neither,
+  so adding and removing obstacles would otherwise grow the process on
+  every episode.
 * :meth:`Simulator.execute` runs a program (a
   :class:`~robotraj_gym.planning.Trajectory`, a list of them, or a
   :class:`~robotraj_gym.planning.cartesian.CartesianPlan`) through the servo
@@ -30,6 +35,7 @@ Example::
 from ._arm import PLANAR_BASE_HEIGHT, ROBOT_NAMES
 from ._loop import CONTROL_MODES
 from ._monitor import CLEARANCE_EVERY, CLEARANCE_RANGE, NEAR_CLEARANCE
+from ._shapes import MAX_SPARE_BODIES, SIZE_QUANTUM, ObstacleBodies, ObstacleBodiesInfo, ShapeCache, ShapeCacheInfo
 from .log import LIMIT_TOLERANCE, Contact, ExecutionLog, LimitViolation
 from .render import Camera
 from .setpoints import setpoints
@@ -40,15 +46,21 @@ __all__ = [
     "CLEARANCE_RANGE",
     "CONTROL_MODES",
     "LIMIT_TOLERANCE",
+    "MAX_SPARE_BODIES",
     "MODES",
     "NEAR_CLEARANCE",
     "PLANAR_BASE_HEIGHT",
     "ROBOT_NAMES",
+    "SIZE_QUANTUM",
     "Camera",
     "Contact",
     "ExecutionLog",
     "GuiUnavailableError",
     "LimitViolation",
+    "ObstacleBodies",
+    "ObstacleBodiesInfo",
+    "ShapeCache",
+    "ShapeCacheInfo",
     "Simulator",
     "check_gui",
     "setpoints",

@@ -22,6 +22,7 @@ from ._arm import SimArm, resolve_robot, robot_label
 from ._loop import CONTROL_MODES, ServoRun
 from ._monitor import ContactMonitor, travel_bound
 from ._servo import commands_for
+from ._shapes import ObstacleBodies, ShapeCache
 from .log import Contact, ExecutionLog
 from .render import record as _record
 from .render import render as _render
@@ -123,7 +124,10 @@ class Simulator:
     The simulator owns its PyBullet client (never PyBullet's implicit
     default client), so any number of them live in one process. The arm's
     rest state (at ``home``, velocities zero) is saved with ``saveState``;
-    :meth:`reset` restores it instead of reloading anything. Contacts and
+    :meth:`reset` restores it instead of reloading anything. Obstacles
+    share their shapes and reuse the bodies of removed ones
+    (:class:`~robotraj_gym.sim.ObstacleBodies`), so episodes that replace
+    them do not grow the process. Contacts and
     clearance are watched as :mod:`robotraj_gym.sim._monitor` explains
     (every tick, only when something can touch the arm).
     """
@@ -163,6 +167,7 @@ class Simulator:
         self._cid = self._client._client
         self._setup_world(gravity)
         self._obstacles: dict[int, str] = {}
+        self._bodies = ObstacleBodies(self._client)
         self._state = self._client.saveState()
         self._changing = False  # inside obstacle_changes()
 
@@ -249,44 +254,90 @@ class Simulator:
             for index, s in zip(self.arm.joints, states, strict=True):
                 c.resetJointState(self.arm.body, index, s[0], s[1])
 
-    def _add_static(self, kind: str, shape_args: dict, position, orientation, color) -> int:
+    def _add_static(self, kind: str, sizes: list[float], position, orientation, color) -> int:
         position = vector("position", position, 3).tolist()
         orientation = (0.0, 0.0, 0.0, 1.0) if orientation is None else _unit_quaternion(orientation)
         rgba = vector("color", _OBSTACLE_COLOR if color is None else color, 4).tolist()
-        c = self.client
-
-        def create():
-            collision = c.createCollisionShape(**shape_args)
-            visual = c.createVisualShape(rgbaColor=rgba, **shape_args)
-            return c.createMultiBody(0.0, collision, visual, position, orientation)
-
-        body = self._rebase(create)
+        body = self._rebase(lambda: self._bodies.add(kind, sizes, rgba, position, orientation))
         self._obstacles[body] = kind
         return body
 
     def add_sphere(self, position, radius: float, *, color=None) -> int:
-        """A fixed sphere obstacle at ``position`` (m, world frame); returns its id."""
+        """A fixed sphere obstacle at ``position`` (m, world frame); returns its id.
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            Centre (m, world frame).
+        radius : float
+            Radius (m), positive; rounded to the nearest millimetre
+            (:data:`~robotraj_gym.sim.SIZE_QUANTUM`), so the sphere differs
+            from the one asked for by at most 0.5 mm (a radius under 0.5 mm
+            becomes 1 mm); radii on the millimetre grid are kept exactly.
+        color : sequence of four floats, optional
+            RGBA in [0, 1]; a default red.
+
+        Returns
+        -------
+        int
+            The obstacle's body id.
+
+        Notes
+        -----
+        Spheres of the same rounded radius and colour share one PyBullet
+        collision shape and one visual shape (:class:`~robotraj_gym.sim.ShapeCache`),
+        and a removed obstacle's body is parked and reused by the next
+        obstacle with the same shapes (:class:`~robotraj_gym.sim.ObstacleBodies`):
+        PyBullet frees neither used shapes nor all of a removed body, so
+        adding and removing obstacles would otherwise grow the process.
+        """
         radius = positive("radius", radius)
-        return self._add_static("sphere", {"shapeType": pybullet.GEOM_SPHERE, "radius": radius}, position, None, color)
+        return self._add_static("sphere", [radius], position, None, color)
 
     def add_box(self, position, half_extents, *, orientation=None, color=None) -> int:
-        """A fixed box obstacle (half sizes in m, ``orientation`` a quaternion x, y, z, w); returns its id."""
+        """A fixed box obstacle; returns its id.
+
+        Parameters
+        ----------
+        position : array_like, shape (3,)
+            Centre (m, world frame).
+        half_extents : array_like, shape (3,)
+            Half sizes (m), positive; each rounded to the nearest millimetre
+            as in :meth:`add_sphere`.
+        orientation : array_like, shape (4,), optional
+            Quaternion x, y, z, w (normalised here); axis-aligned by default.
+        color : sequence of four floats, optional
+            RGBA in [0, 1]; a default red.
+
+        Returns
+        -------
+        int
+            The obstacle's body id.
+        """
         half = vector("half_extents", half_extents, 3, positive=True).tolist()
-        return self._add_static(
-            "box", {"shapeType": pybullet.GEOM_BOX, "halfExtents": half}, position, orientation, color
-        )
+        return self._add_static("box", half, position, orientation, color)
+
+    @property
+    def shape_cache(self) -> ShapeCache:
+        """The obstacle shapes made on this simulator's client (``shape_cache.info()`` counts them)."""
+        return self._bodies.shapes
+
+    @property
+    def obstacle_bodies(self) -> ObstacleBodies:
+        """The obstacle bodies of this simulator's client, in use and parked (``obstacle_bodies.info()`` counts them)."""
+        return self._bodies
 
     def move_obstacle(self, obstacle: int, position, orientation=None) -> None:
-        """Move an obstacle (cheaper than removing and adding one: PyBullet never frees removed shapes)."""
+        """Move an obstacle (cheaper than removing it and adding another: one body changes instead of two)."""
         self._require_obstacle(obstacle)
         position = vector("position", position, 3).tolist()
         quat = (0.0, 0.0, 0.0, 1.0) if orientation is None else _unit_quaternion(orientation)
         self._rebase(lambda: self.client.resetBasePositionAndOrientation(obstacle, position, quat))
 
     def remove_obstacle(self, obstacle: int) -> None:
-        """Remove an obstacle by id."""
+        """Remove an obstacle by id (its body is parked for reuse: see :class:`~robotraj_gym.sim.ObstacleBodies`)."""
         self._require_obstacle(obstacle)
-        self._rebase(lambda: self.client.removeBody(obstacle))
+        self._rebase(lambda: self._bodies.remove(obstacle))
         del self._obstacles[obstacle]
 
     def clear_obstacles(self) -> None:
