@@ -17,6 +17,19 @@ Run: ``python benchmarks/bench_envs.py`` (about a minute). Prints markdown table
    when it installs and runs here.
 2. **Kinematic** (``physics=False``): env steps per second, and episodes
    (reset + step) per second.
+3. **ViaPointArm episodes** for each arm (iiwa, Panda, xArm6), with and
+   without physics: the median ``reset`` (the episode draw, its
+   classification and witness search) in ms, and episodes per second
+   (reset + one step with a random action), beside panda-gym's
+   ``PandaReach-v3`` steps per second measured in the same run (its
+   episodes are 50 steps of 40 ms of physics each: not the same task, the
+   nearest Gymnasium arm env). ``python benchmarks/bench_envs.py arm``
+   runs this part alone.
+4. **Many actions per context**: ``evaluate_actions`` of K = 64 random
+   actions against 64 ``step`` calls, each from the same saved state
+   (``restore_state``), with ``physics=False``, for ``ViaPoint2R-v0`` and
+   ``ViaPointArm-v0`` (iiwa); actions per second of both.
+   ``python benchmarks/bench_envs.py evaluate`` runs this part alone.
 
 Timings are interleaved medians (``_timing``): a burst of load on this
 shared machine hits both sides of a comparison.
@@ -74,17 +87,18 @@ def physics_rows():
     for env_id, kwargs in (("RoboTraj/ViaPoint2R-v0", {}), ("RoboTraj/ViaPointArm-v0", {})):
         env = gym.make(env_id, return_log=True, **kwargs).unwrapped
         env.reset(seed=3)
-        action = env.straight_action() if not env._scenario.blocked else env._scenario.witness
+        scenario = env.scenario
+        action = env.straight_action() if not scenario.blocked else scenario.witness
         action = env.straight_action() if action is None else action
         log = env.step(action)[4]["log"]
-        sim = env._world.sim
-        samples = setpoints(env.plan(action, env._scenario.start, env._scenario.goal)[0], sim.servo_dt, sim.n_joints)
+        sim = env.world.sim
+        samples = setpoints(env.plan(action, scenario.start, scenario.goal)[0], sim.servo_dt, sim.n_joints)
         name = env_id.split("/")[1]
 
         def ours(env=env, action=action):
             env.step(action)
 
-        trajectory = env.plan(action, env._scenario.start, env._scenario.goal)[0]
+        trajectory = env.plan(action, scenario.start, scenario.goal)[0]
         peers = (
             ("Simulator.execute", lambda sim=sim, trajectory=trajectory: sim.execute(trajectory)),
             ("bare loop", _bare_loop(sim, samples, read_contacts=False)),
@@ -155,7 +169,93 @@ def kinematic_rows():
     return "\n".join(lines)
 
 
+ARM_ROBOTS = ("kuka_iiwa", "panda", "xarm6")
+
+
+def arm_rows(seconds: float = 4.0) -> str:
+    """ViaPointArm reset median (ms) and episodes/s (random actions) per arm, physics on and off."""
+    lines = [
+        "| ViaPointArm-v0 | physics | reset median (ms) | episodes/s (reset + random step) |",
+        "|---|---|---:|---:|",
+    ]
+    for robot in ARM_ROBOTS:
+        for physics in (False, True):
+            env = gym.make("RoboTraj/ViaPointArm-v0", robot=robot, physics=physics).unwrapped
+            env.action_space.seed(0)
+            env.reset(seed=10_000)
+            resets, n, start = [], 0, time.perf_counter()
+            while time.perf_counter() - start < seconds:
+                t0 = time.perf_counter()
+                env.reset(seed=n)
+                resets.append(time.perf_counter() - t0)
+                env.step(env.action_space.sample())
+                n += 1
+            rate = n / (time.perf_counter() - start)
+            lines.append(f"| {robot} | {physics} | {1e3 * statistics.median(resets):.1f} | {rate:.1f} |")
+            env.close()
+    return "\n".join(lines)
+
+
+def panda_reach_rate(seconds: float = 3.0) -> str:
+    """panda-gym's PandaReach-v3 steps per second (random actions), or why it could not run."""
+    try:
+        import panda_gym
+
+        env = gym.make("PandaReach-v3")
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        n, start = 0, time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+            n += 1
+            if terminated or truncated:
+                env.reset()
+        rate = n / (time.perf_counter() - start)
+        env.close()
+        return f"| PandaReach-v3 (panda-gym {panda_gym.__version__}) | {rate:,.0f} steps/s |"
+    except Exception as exc:
+        return f"| PandaReach-v3 | not measured: {type(exc).__name__}: {str(exc)[:120]} |"
+
+
+def evaluate_rows(k: int = 64) -> list:
+    """``evaluate_actions`` of K random actions against K separate steps from a saved state (physics=False)."""
+    rows = []
+    for env_id, kwargs in (("RoboTraj/ViaPoint2R-v0", {}), ("RoboTraj/ViaPointArm-v0", {"robot": "kuka_iiwa"})):
+        env = gym.make(env_id, physics=False, **kwargs).unwrapped
+        env.reset(seed=1)
+        rng = np.random.default_rng(0)
+        actions = rng.uniform(-1.0, 1.0, size=(k, env.action_space.shape[0])).astype(np.float32)
+        state = env.save_state()
+
+        def batched(env=env, actions=actions):
+            env.evaluate_actions(actions)
+
+        def one_by_one(env=env, actions=actions, state=state):
+            for action in actions:
+                env.restore_state(state)
+                env.step(action)
+
+        name = env_id.split("/")[1]
+        rows.append(
+            compare(f"{name}: {k} actions judged", batched, f"{k} steps from a saved state", one_by_one, 1.0, 5)
+        )
+        env.close()
+    return rows
+
+
 def main() -> None:
+    if sys.argv[1:] == ["evaluate"]:
+        rows = evaluate_rows()
+        print(markdown_table(rows))
+        for row in rows:
+            print(f"| {row.case} | {64 / row.ours:,.0f} actions/s | {64 / row.peer:,.0f} actions/s |")
+        return
+    if sys.argv[1:] == ["arm"]:
+        print(arm_rows())
+        print()
+        print("| peer | speed |\n|---|---:|")
+        print(panda_reach_rate())
+        return
     rows, rates = physics_rows()
     print(
         "Physics: env step against the bare PyBullet loop (same client, bodies and setpoints; ratio = env speed / loop speed)\n"
@@ -168,6 +268,16 @@ def main() -> None:
     print(f"| PandaReachJoints-v3 | {note} | {'-' if rate is None else f'{rate:,.0f}'} | |")
     print("\nKinematic mode (ideal tracking):\n")
     print(kinematic_rows())
+    print("\nMany actions per context (physics=False, K = 64 random actions):\n")
+    evaluated = evaluate_rows()
+    print(markdown_table(evaluated))
+    for row in evaluated:
+        print(f"| {row.case} | {64 / row.ours:,.0f} actions/s | {64 / row.peer:,.0f} actions/s |")
+    print("\nViaPointArm episodes:\n")
+    print(arm_rows())
+    print()
+    print("| peer | speed |\n|---|---:|")
+    print(panda_reach_rate())
 
 
 if __name__ == "__main__":

@@ -341,7 +341,7 @@ def _add_evaluate(sub) -> None:
         "evaluate", help="success, collisions, duration, tracking error with 95%% intervals on held-out seeds"
     )
     p.add_argument("--model", help="a model.zip written by robotraj train (its config.json gives the env)")
-    p.add_argument("--baseline", choices=("straight", "random", "heuristic"))
+    p.add_argument("--baseline", choices=("straight", "random", "heuristic", "cem"))
     p.add_argument("--env", default=None, help="Gymnasium id (default: the model's, or RoboTraj/ViaPoint2R-v0)")
     p.add_argument("--env-kwargs", type=_json_object, default=None, help="JSON object passed to gymnasium.make")
     p.add_argument("--episodes", type=int, default=100)

@@ -425,6 +425,58 @@ def test_straight_move_bound_holds_on_a_dense_capsule_sweep():
         arm.close()
 
 
+def test_clearance_bound_is_exact_below_its_limit_and_a_lower_bound_above():
+    """The batched check the generator places obstacles with: exact up to ``limit``, never above the exact value."""
+    arm = load_arm("kuka_iiwa")
+    try:
+        model = arm_capsules(arm)
+        rng = np.random.default_rng(23)
+        start, goal = _env_like_move(arm, rng)
+        obstacles = Obstacles.from_shapes(_obstacles_near(model, start, goal, rng, count=12))
+        qs = start + np.linspace(0.0, 1.0, 7)[:, None] * (goal - start)
+        exact = model.clearance(qs, obstacles)
+        a, b = model.ends(qs)
+        assert a.shape == b.shape == (3, 7, model.n_capsules)
+        for limit in (0.0, 0.05, 0.2):
+            bound = model.clearance_bound(qs, obstacles, limit)
+            np.testing.assert_allclose(bound, model.clearance_bound_ends(a, b, obstacles, limit))
+            assert (bound <= exact + 1e-12).all()
+            near = exact <= limit
+            np.testing.assert_allclose(bound[near], exact[near], atol=1e-12)
+            assert (bound[~near] > limit - 1e-12).all() or not (~near).any()
+    finally:
+        arm.close()
+
+
+def test_path_check_finds_every_contact_up_to_the_first_and_bounds_the_minimum(peer):
+    """:meth:`ArmCapsules.path_check` against every tick evaluated: the same first contact, ``lower <= min <= best``."""
+    model = arm_capsules(peer.arm)
+    rng = np.random.default_rng(23)
+    for _ in range(6):
+        start, goal = _env_like_move(peer.arm, rng)
+        obstacles = Obstacles.from_shapes(_obstacles_near(model, start, goal, rng, touching=rng.random() < 0.5))
+        s = np.linspace(0.0, 1.0, int(rng.integers(200, 900)))[:, None]
+        qs = start + (0.5 - 0.5 * np.cos(np.pi * s)) * (goal - start)  # ticks of a smooth move
+        check = model.path_check(qs, obstacles, tol=0.002)
+        every = model.clearance(qs, obstacles).min(axis=1)  # (N, M)
+        floor = model.floor_clearance(qs)[:, model.moving]
+        pairs = model.self_clearance(qs)
+        assert (check.lower <= every.min(axis=0) + 1e-12).all()
+        near = check.best < 0.1  # farther, a box keeps a cheap lower bound
+        assert (every.min(axis=0)[near] <= check.best[near] + 1e-12).all()
+        assert (check.best[near] - check.lower[near] <= 0.002 + 1e-12).all()
+        touching = (every <= 0.0).any(axis=1) | (floor <= 0.0).any(axis=1)
+        obstacle, floor_hit, _ = check.contact_ticks(np.flatnonzero(model.moving))
+        found = check.ticks[obstacle | floor_hit]
+        if touching.any():
+            first = int(np.flatnonzero(touching)[0])
+            assert found.size and int(found[0]) == first
+            pair_first = np.flatnonzero((pairs[: first + 1] <= 0.0).any(axis=1))
+            assert set(pair_first.tolist()) <= set(check.ticks.tolist())  # every possible self contact before it
+        else:
+            assert not found.size
+
+
 # ------------------------------------------------------------- arguments
 def test_bad_arguments_raise_typed_errors_that_name_them():
     arm = load_arm("xarm6")

@@ -104,7 +104,7 @@ def test_straight_action_collides_exactly_when_geometry_says(kwargs):
     undecided = 0
     for seed in seeds:
         _, info = env.reset(seed=seed)
-        s = env._scenario
+        s = env.scenario
         geometry = _capsule_clearance(_segment(s.start, s.goal), s.extra["centers"], s.extra["radii"])
         _, _, _, _, step = env.step(env.straight_action())
         assert step["collision"] == info["blocked"] == s.blocked
@@ -161,11 +161,11 @@ def test_physics_env_clearance_from_geometry_matches_the_simulators_queries():
     compared = 0
     for seed in range(8):
         env.reset(seed=seed)
-        action = env._scenario.witness if env._scenario.witness is not None else env.straight_action()
+        action = env.scenario.witness if env.scenario.witness is not None else env.straight_action()
         info = env.step(action)[4]
-        queried = env._world.sim.execute(env.plan(action, env._scenario.start, env._scenario.goal)[0])
+        queried = env.world.sim.execute(env.plan(action, env.scenario.start, env.scenario.goal)[0])
         assert info["log"].contacts == queried.contacts
-        for slot, body in enumerate(env._world.obstacle_ids()):
+        for slot, body in enumerate(env.world.obstacle_ids()):
             if 0 <= info["clearances"][slot] < 0.1:  # where the simulator's queries are exact
                 assert info["clearances"][slot] == pytest.approx(queried.clearance[body], abs=1e-3)
                 compared += 1
@@ -192,7 +192,7 @@ def test_the_way_out_points_where_the_clearance_grows():
     checked = 0
     for seed in range(20):
         obs, _info = env.reset(seed=seed, options={"blocked": True})
-        s = env._scenario
+        s = env.scenario
         slots = obs[10:].reshape(env.max_obstacles, 9)
         segment = task.segment(s.start, s.goal)
         for i, (centre, radius) in enumerate(zip(s.extra["centers"], s.extra["radii"], strict=True)):
@@ -219,8 +219,8 @@ def test_every_generated_2r_episode_has_a_witness_that_succeeds():
     env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False).unwrapped
     for seed in range(60):
         env.reset(seed=seed)
-        assert env._scenario.witness is not None
-        assert env.step(env._scenario.witness)[4]["success"], seed
+        assert env.scenario.witness is not None
+        assert env.step(env.scenario.witness)[4]["success"], seed
     env.close()
 
 
@@ -228,7 +228,7 @@ def test_every_generated_2r_episode_has_a_witness_that_succeeds():
 def test_info_and_reward_terms_of_a_step():
     env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False, return_log=True).unwrapped
     env.reset(seed=5)
-    _obs, reward, terminated, truncated, info = env.step(env._scenario.witness)
+    _obs, reward, terminated, truncated, info = env.step(env.scenario.witness)
     for key in (
         "success",
         "collision",

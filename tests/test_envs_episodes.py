@@ -27,7 +27,7 @@ SETTINGS = [
 
 
 def _episode(env) -> tuple:
-    s = env.unwrapped._scenario
+    s = env.unwrapped.scenario
     return (
         s.start.tolist(),
         s.goal.tolist(),
@@ -94,8 +94,8 @@ def test_own_witnesses_succeed_and_the_reference_one_is_kept():
     for seed in seeds:
         default.reset(seed=seed)
         other.reset(seed=seed)
-        np.testing.assert_array_equal(default._scenario.witness, default._scenario.extra["reference_witness"])
-        witness = other._scenario.witness
+        np.testing.assert_array_equal(default.scenario.witness, default.scenario.extra["reference_witness"])
+        witness = other.scenario.witness
         if witness is not None:  # an action of the env's own space, checked with its own planner
             assert witness.shape == other.action_space.shape
             assert other.step(witness)[4]["success"], seed

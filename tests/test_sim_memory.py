@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import robotraj_gym.envs  # noqa: F401 - registers the ids
+from robotraj_gym.envs._arm_task import CUBE_HALF_SIZES, SPHERE_RADII
 from robotraj_gym.envs._world import Obstacle, SimWorld
-from robotraj_gym.envs.via_point_arm import CUBE_HALF_SIZES, SPHERE_RADII
 from robotraj_gym.planning import lspb
 from robotraj_gym.sim import MAX_SPARE_BODIES, SIZE_QUANTUM, Simulator
 

@@ -134,7 +134,7 @@ def agent_demo(
 
 def _replay_frames(env, log) -> list:
     """The learned run again, frame by frame, on the env's own simulator (obstacles of the episode in place)."""
-    sim = env.unwrapped._world.sim
+    sim = env.unwrapped.world.sim
     program = Samples(log.t, log.q_des, log.qd_des, log.qdd_des)
     _, frames, _ = record_frames(sim, program, fps=20.0, width=_FRAME[0], height=_FRAME[1])
     return frames + [frames[-1]] * 10  # a pause before the next episode

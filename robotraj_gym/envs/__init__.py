@@ -46,6 +46,31 @@ What every env promises:
   a learner must treat it as terminated (stable-baselines3 does: its
   ``TimeLimit.truncated`` is ``truncated and not terminated``).
 
+* An env copies: ``copy.deepcopy``, ``pickle`` and ``cloudpickle`` at any
+  point of an episode give an env of its own (its own PyBullet client) in
+  the same state, whose next step equals the original's; nothing done to
+  the copy changes the original. An env with a window
+  (``render_mode="human"``) raises ``TypeError`` instead (one window per
+  process). ``env.unwrapped.save_state()`` returns an id that
+  ``restore_state(id)`` goes back to (the episode, its obstacles, the arm's
+  joint state; the random generator is left alone) and ``remove_state(id)``
+  forgets, as in panda-gym.
+* ``env.unwrapped.evaluate_actions(actions)`` judges K actions ``(K, size)``
+  for the current state without taking any: the K rewards and infos that
+  K separate steps would give, run without dynamics (batched where the
+  executor can), for bandit and search methods; the ``cem`` baseline of
+  :mod:`robotraj_gym.rl.baselines` searches with it.
+* ``env.unwrapped.scenario`` is the episode (start, goal, obstacles, the
+  straight move's features, a known solution where one was found) and
+  ``env.unwrapped.world`` the PyBullet side, both read-only.
+
+**How an env is made.** Each env is a :class:`~._task.Task` (draws the
+episodes, observes, says when the goal is reached), a world (the PyBullet
+scene through :class:`~robotraj_gym.sim.Simulator`), an executor chosen in
+the constructor (physics, kinematic or analytic: :mod:`._executors`) and its
+action settings, composed; each env's module is its docstring table and that
+composition. :mod:`._task` says more.
+
 **Vector envs and autoreset.** Every env declares
 ``metadata["autoreset_mode"] = AutoresetMode.SAME_STEP``: the mode it should
 be vectorised with. Gymnasium's vector envs do not read it; they take an

@@ -10,9 +10,9 @@ the reward and ``info`` are computed from.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -25,6 +25,8 @@ __all__ = [
     "PLANNERS",
     "CheckedAction",
     "Outcome",
+    "RewardWeights",
+    "blank_info",
     "check_action",
     "merge_weights",
     "minimum_durations",
@@ -87,13 +89,37 @@ def check_action(action, space) -> CheckedAction:
     return CheckedAction(arr, False, None)
 
 
-def merge_weights(defaults: Mapping[str, float], overrides) -> Mapping[str, float]:
+class RewardWeights(Mapping[str, float]):
+    """An env's reward weights: a read-only mapping that copies and pickles (a ``MappingProxyType`` does not)."""
+
+    __slots__ = ("_weights",)
+
+    def __init__(self, weights: Mapping[str, float]):
+        self._weights = dict(weights)
+
+    def __getitem__(self, name: str) -> float:
+        return self._weights[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._weights)
+
+    def __len__(self) -> int:
+        return len(self._weights)
+
+    def __repr__(self) -> str:
+        return f"RewardWeights({self._weights!r})"
+
+    def __reduce__(self) -> tuple[type[RewardWeights], tuple[dict[str, float]]]:
+        return (RewardWeights, (self._weights,))
+
+
+def merge_weights(defaults: Mapping[str, float], overrides) -> RewardWeights:
     """Default reward weights updated with ``overrides`` (a mapping); unknown names or non-finite values raise."""
     weights = dict(defaults)
     for name, value in dict(overrides or {}).items():
         choice("reward_weights key", name, tuple(weights))
         weights[name] = number(f"reward_weights[{name!r}]", value)
-    return MappingProxyType(weights)
+    return RewardWeights(weights)
 
 
 # ---------------------------------------------------------------- planning
@@ -247,6 +273,39 @@ def via_error(trajectory, vias: np.ndarray) -> float:
         return float(known)
     times = np.asarray(trajectory.facts["via_times"])[1:-1]
     return float(np.abs(trajectory.position(times) - vias).max())
+
+
+def blank_info(
+    checked: CheckedAction, *, max_obstacles: int, final_error: float, duration_action: bool, return_log: bool
+) -> dict[str, Any]:
+    """The ``info`` values of a via-point step before (or without) a run: nothing moved, the arm at rest where it was.
+
+    What only a motion defines is NaN; the env adds its own keys (its via points).
+    """
+    info: dict[str, Any] = {
+        "success": False,
+        "collision": False,
+        "contact": "",
+        "min_clearance": math.inf,
+        "clearances": np.full(max_obstacles, math.inf),
+        "penetration": math.nan,
+        "duration": 0.0,
+        "tracking_rms": 0.0,
+        "final_error": float(final_error),
+        "via_error": math.nan,
+        "joint_limit_violation": False,
+        "acceleration_cost": math.nan,
+        "jerk_cost": math.nan,
+        "infeasible": False,
+        "message": "",
+        "invalid_action": checked.invalid,
+        "invalid_reason": checked.reason or "",
+    }
+    if duration_action:
+        info.update(minimum_duration=math.nan, duration_stretch=math.nan)
+    if return_log:
+        info["log"] = None
+    return info
 
 
 def pad_slots(values: np.ndarray, size: int, fill: float = math.inf) -> np.ndarray:

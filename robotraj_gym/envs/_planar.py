@@ -132,14 +132,16 @@ def with_planar_clearance(log, keys, centers, radii, l1: float, l2: float):
     return dataclasses.replace(log, clearance=clearance, clearance_time=when)
 
 
-def analytic_log(samples, centers, radii, robot, *, servo_dt: float, wall_started: float):
+def analytic_log(samples, centers, radii, robot, *, servo_dt: float, wall_started: float, distances=None):
     """The :class:`~robotraj_gym.sim.ExecutionLog` of an ideal-tracking 2R run, checked analytically.
 
     Obstacle keys are the slot numbers 0..M-1 (no PyBullet bodies exist).
     Every servo tick is checked, as the simulator's contact monitor does.
+    ``distances`` are :func:`link_clearance` of ``samples.q`` when the caller
+    computed them already (for many runs in one call).
     """
     t, q = samples.t, samples.q
-    d = link_clearance(q, centers, radii, robot.l1, robot.l2)  # (N, M, 2)
+    d = link_clearance(q, centers, radii, robot.l1, robot.l2) if distances is None else distances  # (N, M, 2)
     contacts = []
     for m in range(d.shape[1]):
         for link in range(2):

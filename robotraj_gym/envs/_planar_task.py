@@ -54,14 +54,22 @@ searched without random draws, is ``None`` where none was found.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from ..planning import SERVO_PERIOD
 from ..robots import Planar2R
 from ..sim import PLANAR_BASE_HEIGHT
+from ..validation import count_range, finite, in_range, positive, positive_array
+from ._common import CLEARANCE_CAP
 from ._planar import DECISION_MARGIN, clearance_along, line_samples_for, straight_line
+from ._task import Scenario, Task
 from ._via_actions import ViaActions, ViaFrame
 from ._world import Obstacle
 
@@ -74,6 +82,7 @@ __all__ = [
     "REFERENCE_VIA_RANGE",
     "WITNESS_MARGIN",
     "PlanarTask",
+    "planar_task",
 ]
 
 #: The action settings episodes are classified with (ViaPoint2R's defaults), whatever the env's own.
@@ -96,16 +105,104 @@ _CANDIDATES = 8  # centres tried at once for each obstacle of a draw
 _RANDOM_WITNESSES = 8  # random actions tried when no ranked detour works
 _PLANNED_CANDIDATES = 6  # best-ranked detours planned and checked
 _GRADIENT_STEP = 1e-4  # rad, central differences of the clearance
+_OBSTACLE_FEATURES = 9  # x, y, radius, present, line clearance, line fraction, way out (2 + 1)
+
+
+def planar_task(
+    robot: Planar2R, n_obstacles, obstacle_radii, collision_share, *, goal_tolerance=0.05, extra_features: int = 0
+) -> PlanarTask:
+    """A :class:`PlanarTask` from an env's arguments, each checked (a ``ValueError`` names the one that is wrong)."""
+    lo, hi = count_range("n_obstacles", n_obstacles, 1, 3)
+    radii = tuple(in_range("obstacle_radii", r, 0.02, 0.4, hint="m") for r in np.atleast_1d(obstacle_radii))
+    if not radii:
+        raise ValueError(f"obstacle_radii must hold at least one radius in [0.02, 0.4] m, got {obstacle_radii!r}")
+    share = in_range("collision_share", collision_share, 0.0, 1.0)
+    return PlanarTask(robot, (lo, hi), radii, share, positive("goal_tolerance", goal_tolerance), int(extra_features))
 
 
 @dataclass(frozen=True)
-class PlanarTask:
-    """Draws and classifies the 2R episodes for an arm and the env's settings."""
+class PlanarTask(Task):
+    """The 2R world: draws and classifies episodes, observes the arm in them.
+
+    ``extra_features`` entries in ``[0, 1]`` end the observation (the
+    sequential env's step count); the layout is the table of
+    :class:`~robotraj_gym.envs.ViaPoint2REnv`.
+    """
 
     robot: Planar2R
     n_obstacles: tuple[int, int]  # (min, max)
     radii: tuple[float, ...]
     collision_share: float
+    goal_tolerance: float = 0.05
+    extra_features: int = 0
+
+    @property
+    def max_obstacles(self) -> int:  # type: ignore[override]  # a read-only view of n_obstacles
+        return self.n_obstacles[1]
+
+    # -------------------------------------------------------- observation
+    @cached_property
+    def observation_space(self) -> gym.spaces.Box[np.float32]:  # type: ignore[override]  # fixed by the settings
+        """The Box of :meth:`observe` (bounds in the order of the layout table)."""
+        robot = self.robot
+        lo, hi = np.asarray(robot.joint_limits, dtype=float).T
+        speed = 2.0 * np.asarray(robot.velocity_limits, dtype=float)
+        reach = robot.l1 + robot.l2
+        low = [*lo, *-speed, *lo, -reach, -reach, -reach, -reach]
+        high = [*hi, *speed, *hi, reach, reach, reach, reach]
+        low += [-2.5, -2.5, 0.0, 0.0, -1.0, 0.0, -1.0, -1.0, -math.pi] * self.max_obstacles
+        low += [0.0] * self.extra_features
+        high += [2.5, 2.5, 0.5, 1.0, CLEARANCE_CAP, 1.0, 1.0, 1.0, math.pi] * self.max_obstacles
+        high += [1.0] * self.extra_features
+        return gym.spaces.Box(np.array(low, dtype=np.float32), np.array(high, dtype=np.float32), dtype=np.float32)
+
+    def observe(
+        self, scenario: Scenario, q: NDArray[np.float64], qd: NDArray[np.float64], extra: ArrayLike = ()
+    ) -> NDArray[np.float32]:
+        """Flat float32 observation (layout in the env docstrings), clipped into :attr:`observation_space`."""
+        centers, radii = scenario.extra["centers"], scenario.extra["radii"]
+        slots = np.zeros((self.max_obstacles, _OBSTACLE_FEATURES))
+        m = len(radii)
+        slots[:m, 0:2] = centers
+        slots[:m, 2] = radii
+        slots[:m, 3] = 1.0
+        slots[:m, 4] = np.minimum(scenario.line_clearance, CLEARANCE_CAP)
+        slots[:m, 5] = scenario.line_fraction
+        slots[:m, 6:9] = scenario.line_escape
+        parts = [
+            q,
+            qd,
+            scenario.goal,
+            self.robot.fk(q)[:2],
+            self.robot.fk(scenario.goal)[:2],
+            slots.reshape(-1),
+            np.asarray(extra, dtype=float),
+        ]
+        space = self.observation_space
+        return np.clip(np.concatenate(parts).astype(np.float32), space.low, space.high)
+
+    # ----------------------------------------------------------- episodes
+    def new_scenario(self, rng: np.random.Generator, options: Mapping[str, Any]) -> Scenario:
+        """An episode drawn from ``rng`` (how: the module docstring).
+
+        What is drawn and how much of ``rng`` it consumes depend on the random
+        state, the world settings (arm, obstacle counts and radii,
+        ``collision_share``) and ``options`` alone: every planned check uses
+        :attr:`reference`, never an env's action settings. ``witness`` is left
+        to :meth:`witness`; the reference's is ``extra["reference_witness"]``.
+        """
+        return draw_planar_scenario(self, rng, options)
+
+    def witness(self, rng: np.random.Generator, scenario: Scenario, actions: ViaActions) -> np.ndarray | None:
+        """An action of ``actions`` that takes the arm around ``scenario``'s obstacles, or None (draws nothing)."""
+        return own_witness(actions, self, scenario)
+
+    def move_features(self, scenario: Scenario, q: NDArray[np.float64]) -> None:
+        """Re-measure the straight move's features in ``scenario`` from ``q`` to the goal (the sequential env)."""
+        centers, radii = scenario.extra["centers"], scenario.extra["radii"]
+        scenario.line_clearance, scenario.line_fraction, scenario.line_escape = self.line_features(
+            q, scenario.goal, centers, radii
+        )
 
     @cached_property
     def reference(self) -> ViaActions:
@@ -287,3 +384,132 @@ class PlanarTask:
             Obstacle("sphere", (float(x), float(y), PLANAR_BASE_HEIGHT), (float(r),))
             for (x, y), r in zip(centers, radii, strict=True)
         ]
+
+
+# ------------------------------------------------------------ scenarios
+def _option_array(options: Mapping[str, Any], name: str, shape: tuple):
+    if options.get(name) is None:
+        return None
+    value = finite(f"options[{name!r}]", options[name])
+    if value.shape != shape:
+        raise ValueError(f"options[{name!r}] must have shape {shape}, got shape {value.shape}")
+    return value
+
+
+def draw_planar_scenario(task: PlanarTask, rng, options: Mapping[str, Any]) -> Scenario:
+    """An episode of the 2R world ``task`` drawn from ``rng`` (how: :mod:`._planar_task`).
+
+    What is drawn and how much of ``rng`` it consumes depend on the random
+    state, ``task`` (arm, obstacle counts and radii, ``collision_share``) and
+    ``options`` alone: every planned check uses ``task.reference``, never an
+    env's action settings. ``witness`` is left to the env
+    (:func:`own_witness`); the reference's is ``extra["reference_witness"]``.
+    """
+    reference = task.reference
+    start, goal = _option_array(options, "start", (2,)), _option_array(options, "goal", (2,))
+    given = options.get("obstacles")
+    if given is not None:
+        table = finite("options['obstacles']", given).reshape(-1, 3)
+        slots = task.n_obstacles[1]
+        if not 1 <= len(table) <= slots:
+            raise ValueError(
+                f"options['obstacles'] must have 1..{slots} rows (x, y, r), got {len(table)} rows: {given!r}"
+            )
+        positive_array("the radii r of options['obstacles']", table[:, 2])
+        drawn = task.draw_endpoints(rng)
+        start = drawn[0] if start is None else start
+        goal = drawn[1] if goal is None else goal
+        return _scenario(task, start, goal, table[:, :2], table[:, 2], None)
+    wanted = options.get("blocked")
+    blocked = (
+        bool(rng.random() < task.collision_share) if wanted is None else bool(wanted)
+    )  # once: the share stays exact
+    candidate = None
+    for _ in range(MAX_DRAWS):
+        s, g = task.draw_endpoints(rng)
+        s, g = (s if start is None else start), (g if goal is None else goal)
+        drawn = task.draw_obstacles(rng, s, g, blocked)
+        if drawn is None:
+            continue
+        centers, radii, blocker = drawn
+        candidate = _scenario(task, s, g, centers, radii, blocked)
+        straight = reference.straight(s, g)
+        straight_q = _trajectory_q(reference, straight, s, g)
+        if straight_q is None or not task.straight_ok(centers, radii, blocker, straight_q):
+            continue
+        witness = straight if not blocked else _search_witness(reference, task, rng, s, g, centers, radii)
+        if witness is not None:
+            candidate.extra["reference_witness"] = witness
+            return candidate
+    if candidate is None:  # not one draw placed its obstacles: keep the last endpoints, obstacles out of the way
+        candidate = _scenario(task, s, g, np.array([[0.0, -2.0]]), np.array([task.radii[0]]), None)
+    return candidate
+
+
+def own_witness(actions: ViaActions, task: PlanarTask, scenario: Scenario) -> np.ndarray | None:
+    """An action of ``actions`` (an env's settings) that takes the arm around ``scenario``'s obstacles, or None.
+
+    The reference's witness when the settings are the reference's; else the
+    first of these that clears every obstacle by 2 cm, tick by tick, planned
+    with ``actions``: the env's straight action, the reference witness's
+    via polyline resampled at the env's number of via points, then the
+    ranked detours of the reference search. No random draws: the env's
+    random stream stays the reference's.
+    """
+    reference = scenario.extra.get("reference_witness")
+    if reference is None:  # obstacles given in options, or a draw that never succeeded: nothing was searched
+        return None
+    if actions.same_as(task.reference):
+        return reference
+    s, g = scenario.start, scenario.goal
+    centers, radii = scenario.extra["centers"], scenario.extra["radii"]
+
+    def clears(action) -> bool:
+        q = _trajectory_q(actions, action, s, g)
+        return q is not None and float(task.clearances(q, centers, radii).min()) >= WITNESS_MARGIN
+
+    polyline = np.vstack([s, task.reference.decode(reference, s, g)[0], g])
+    for candidate in (actions.straight(s, g), actions.encode(_resampled(polyline, actions.n_vias), s, g)):
+        if clears(candidate):
+            return candidate
+    return _search_witness(actions, task, None, s, g, centers, radii)
+
+
+def _resampled(polyline: np.ndarray, k: int) -> np.ndarray:
+    """``k`` points on ``polyline`` evenly in its point index (its own interior points when it has ``k``)."""
+    u = np.arange(1, k + 1) * (len(polyline) - 1) / (k + 1)
+    i = np.minimum(np.floor(u).astype(int), len(polyline) - 2)
+    return polyline[i] + (u - i)[:, None] * (polyline[i + 1] - polyline[i])
+
+
+def _scenario(task: PlanarTask, start, goal, centers, radii, blocked) -> Scenario:
+    clear, frac, escape = task.line_features(start, goal, centers, radii)
+    return Scenario(
+        start=np.array(start, dtype=float),
+        goal=np.array(goal, dtype=float),
+        obstacles=task.obstacles(centers, radii),
+        blocked=blocked if blocked is not None else bool((clear < 0.0).any()),
+        line_clearance=clear,
+        line_fraction=frac,
+        line_escape=escape,
+        extra={"centers": np.array(centers, dtype=float).reshape(-1, 2), "radii": np.array(radii, dtype=float)},
+    )
+
+
+def _trajectory_q(actions: ViaActions, action, start, goal):
+    trajectory = actions.plan(action, start, goal).trajectory
+    return None if trajectory is None else trajectory.sample(SERVO_PERIOD).q
+
+
+def _search_witness(actions: ViaActions, task: PlanarTask, rng, start, goal, centers, radii):
+    base = actions.straight_vias(start, goal)
+    offsets = task.detour_offsets(actions.frame.half_range, actions.frame.via_range)
+    candidates = [actions.encode(base + offset, start, goal) for offset in offsets]
+    polylines = np.array([np.vstack([start, actions.decode(a, start, goal)[0], goal]) for a in candidates])
+    screen = task.polyline_clearance(polylines, centers, radii)
+
+    def clearance_of(action):
+        q = _trajectory_q(actions, action, start, goal)
+        return -math.inf if q is None else float(task.clearances(q, centers, radii).min())
+
+    return task.find_witness(rng, candidates, screen, clearance_of)

@@ -1,9 +1,10 @@
-"""The one-shot via-point task shared by ``ViaPoint2R-v0`` and ``ViaPointArm-v0``.
+"""The one-step via-point env shared by ``ViaPoint2R-v0`` and ``ViaPointArm-v0``.
 
 One action is one whole trajectory: start -> K via points -> goal, planned,
-executed, judged, and the episode ends (a contextual bandit). Subclasses
-provide the robot, the scenario generator, the observation and the way a
-trajectory is executed; this class does the rest of the step.
+executed, judged, and the episode ends (a contextual bandit). An env
+composes a task (the episodes and the observation), a world and an
+executor (:mod:`._task`); :class:`ViaPointEnv` does the step with them,
+and :meth:`ViaPointEnv.evaluate_actions` judges many actions at once.
 
 Every step returns the same ``info`` keys (:func:`via_info_keys`), whether
 the action was used, clipped, refused by the planner or unusable; a value
@@ -12,37 +13,34 @@ that could not be computed is NaN (see the env docstrings' info tables).
 
 from __future__ import annotations
 
-import math
-from abc import abstractmethod
-from collections.abc import Sequence, Set
-from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ..planning import Trajectory
-from ..sim import ExecutionLog
 from ..validation import choice, in_range, integer, positive, positive_per_joint
 from ._common import (
-    OUTCOME_TERMS,
     PLANNERS,
     CheckedAction,
     Outcome,
+    blank_info,
     check_action,
     merge_weights,
     outcome_from_log,
-    outcome_penalties,
     pad_slots,
     via_error,
 )
+from ._executors import Executor, Run
+from ._state import EpisodeStateMixin, action_batch
+from ._task import Scenario, Task
 from ._via_actions import PlannedAction, ViaActions, ViaFrame
-from ._world import Obstacle, SimWorld
+from ._world import SimWorld
 
-__all__ = ["VIA_REWARD_WEIGHTS", "Scenario", "ViaPointTask", "via_info_keys"]
+__all__ = ["VIA_REWARD_WEIGHTS", "VIA_STEP_KEYS", "Scenario", "ViaPointEnv", "via_info_keys"]
 
 #: Default reward weights of the via-point tasks (see the env docstrings).
 VIA_REWARD_WEIGHTS = MappingProxyType(
@@ -62,7 +60,7 @@ VIA_REWARD_WEIGHTS = MappingProxyType(
 
 #: ``info`` keys of every via-point step, in order (plus :data:`_DURATION_KEYS`
 #: with a duration entry and ``log`` with ``return_log=True``).
-_STEP_KEYS = (
+VIA_STEP_KEYS = (
     "success",
     "collision",
     "contact",
@@ -88,56 +86,56 @@ _DURATION_KEYS = ("minimum_duration", "duration_stretch")
 
 def via_info_keys(*, duration_action: bool, return_log: bool) -> frozenset[str]:
     """The ``info`` keys every step of a via-point env returns, for its settings."""
-    return frozenset(_STEP_KEYS + (_DURATION_KEYS if duration_action else ()) + (("log",) if return_log else ()))
+    return frozenset(VIA_STEP_KEYS + (_DURATION_KEYS if duration_action else ()) + (("log",) if return_log else ()))
 
 
-@dataclass
-class Scenario:
-    """One episode's task: where the arm starts, where it must go, what is in the way."""
+class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+    """The one-step via-point env: a task, a world, an executor and the action settings, composed.
 
-    start: np.ndarray
-    goal: np.ndarray
-    obstacles: list[Obstacle]  # in slot order
-    blocked: bool | None  # does the straight move collide (None: not classified)
-    witness: np.ndarray | None = None  # an action of the env's own action space known to succeed kinematically
-    line_clearance: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    line_fraction: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    line_escape: np.ndarray = field(
-        default_factory=lambda: np.zeros((0, 3))
-    )  # planar tasks: unit gradient (2), step (rad)
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
-class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
-    """Shared machinery; see :class:`~robotraj_gym.envs.ViaPoint2REnv` for the task's tables.
-
-    A subclass calls :meth:`_setup_via_task` in its constructor, sets
-    ``observation_space``, :attr:`max_obstacles` and :attr:`_world`, and
-    provides the hooks :meth:`_new_scenario`, :meth:`_observe` and
-    :meth:`_execute`.
+    See :class:`~robotraj_gym.envs.ViaPoint2REnv` for the task's tables and
+    :mod:`._task` for the composition. A subclass's constructor calls
+    :meth:`_setup_via_task` and then :meth:`_compose` with its
+    :class:`~._task.Task`, :class:`~._world.SimWorld` and executors.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4, "autoreset_mode": AutoresetMode.SAME_STEP}
+    EPISODE_FIELDS = ("_scenario", "_last_path", "_last_vias")
 
     action_space: gym.spaces.Box[np.float32]
     observation_space: gym.spaces.Box[np.float32]
     #: Obstacle slots of the observation and of the per-slot infos.
     max_obstacles: int
+    #: What the episodes ask: how they are drawn, the observation, when the goal is reached.
+    task: Task
+    #: Runs the step's trajectory: physics, kinematic or analytic (chosen in the constructor).
+    executor: Executor
+    #: The executor without dynamics that :meth:`evaluate_actions` uses (the executor itself when it has none).
+    ideal_executor: Executor
     #: The simulator the trajectories run on (and that renders).
     _world: SimWorld
 
-    # ----------------------------------------------------------------- hooks
-    @abstractmethod
-    def _new_scenario(self, options: dict[str, Any]) -> Scenario:
-        """This episode's scenario, drawn from ``np_random`` (``options`` from :meth:`reset`)."""
+    def _compose(self, task: Task, world: SimWorld, executor: Executor, ideal_executor: Executor) -> None:
+        if not ideal_executor.ideal:
+            raise TypeError(f"ideal_executor must run without dynamics, got a {ideal_executor.kind!r} executor")
+        self.task, self._world, self.executor, self.ideal_executor = task, world, executor, ideal_executor
+        self.max_obstacles = task.max_obstacles
+        self.observation_space = task.observation_space
 
-    @abstractmethod
+    @property
+    def world(self) -> SimWorld:
+        """The PyBullet side of this env (its simulator is made on first use)."""
+        return self._world
+
+    # ------------------------------------------------------------ the parts
+    def _new_scenario(self, options: dict[str, Any]) -> Scenario:
+        """This episode's scenario, drawn from ``np_random`` (``options`` from :meth:`reset`), with its witness."""
+        scenario = self.task.new_scenario(self.np_random, options)
+        scenario.witness = self.task.witness(self.np_random, scenario, self.actions)
+        return scenario
+
     def _observe(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float32]:
         """The observation of the arm at ``q``, ``qd`` in the current scenario."""
-
-    @abstractmethod
-    def _execute(self, trajectory: Trajectory) -> tuple[ExecutionLog, Sequence[int], Set[str]]:
-        """Run ``trajectory``: its log, the obstacle keys of its clearances, the links allowed to rest on the floor."""
+        return self.task.observe(self._require_scenario(), q, qd)
 
     def _setup_via_task(
         self,
@@ -203,6 +201,11 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         """``(trajectory or None, message, vias, stretch, minimum_duration)`` for a checked action."""
         return self.actions.plan(action, start, goal)
 
+    @property
+    def scenario(self) -> Scenario | None:
+        """This episode's task (start, goal, obstacles, witness); None before the first reset."""
+        return self._scenario
+
     # ------------------------------------------------------------------ step
     def _require_scenario(self) -> Scenario:
         if self._scenario is None:
@@ -211,68 +214,94 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         scenario = self._require_scenario()
-        checked = check_action(action, self.action_space)
-        info = self._blank_info(checked)
-        outcome = None
-        if checked.value is not None:
-            planned = self.plan(checked.value, scenario.start, scenario.goal)
-            info["vias"] = planned.vias
-            if self.duration_action:
-                info.update(minimum_duration=planned.minimum_duration, duration_stretch=planned.stretch)
+        info, planned = self._attempt(check_action(action, self.action_space), scenario)
+        run = None
+        if planned is not None:
             self._last_vias = planned.vias
-            if planned.trajectory is None:
-                info.update(infeasible=True, message=planned.message)
-            else:
-                log, keys, grounded = self._execute(planned.trajectory)
-                outcome = outcome_from_log(log, keys, acc_ref=self.acc, grounded_links=grounded)
-                info.update(self._outcome_info(outcome, planned.trajectory, planned.vias))
-                if self.return_log:
-                    info["log"] = log
-                self._last_path = log.q
-        terms = self._reward_terms(info, outcome)
-        info["reward_terms"] = terms
-        if info.keys() != self._info_keys:  # a broken promise to vector envs and loggers: fail loudly
-            raise RuntimeError(f"internal error: info keys {sorted(info)} differ from {sorted(self._info_keys)}")
+            if planned.trajectory is not None:
+                run = self.executor.run(planned.trajectory, scenario)
+                self._last_path = run.log.q
+        outcome = self._judge(info, planned, run)
         q, qd = (
             (scenario.start, np.zeros_like(scenario.start)) if outcome is None else (outcome.final_q, outcome.final_qd)
         )
         obs = self._observe(q, qd)
         if self.render_mode == "human":
             self.render()
-        return obs, float(sum(terms.values())), True, False, info
+        return obs, float(sum(info["reward_terms"].values())), True, False, info
+
+    def evaluate_actions(self, actions: ArrayLike) -> tuple[NDArray[np.float64], list[dict[str, Any]]]:
+        """The rewards ``(K,)`` and infos of K actions ``(K, action size)`` for this episode, none of them taken.
+
+        Each action is judged as :meth:`step` would judge it, from the
+        episode's start, but run without dynamics: through the executor of
+        ``physics=False`` (analytic or kinematic, as the env's
+        ``collision_check`` says), all K in one batch where that executor
+        batches. So with ``physics=False`` the results equal K separate
+        steps from this state; with physics they are the ideal-tracking
+        ones. The env is left as it was: the episode, the random generator
+        and what ``render`` draws do not change. For bandit and search
+        methods (e.g. :func:`robotraj_gym.rl.baselines.cem_action`).
+        """
+        scenario = self._require_scenario()
+        batch = action_batch(actions, self.action_space.shape[0])
+        attempts = [self._attempt(check_action(row, self.action_space), scenario) for row in batch]
+        runnable: list[tuple[int, Trajectory]] = []
+        for i, (_, planned) in enumerate(attempts):
+            if planned is not None and planned.trajectory is not None:
+                runnable.append((i, planned.trajectory))
+        runs: list[Run | None] = [None] * len(attempts)
+        done = self.ideal_executor.run_many([trajectory for _, trajectory in runnable], scenario)
+        for (i, _), result in zip(runnable, done, strict=True):
+            runs[i] = result
+        infos = []
+        for (info, planned), run in zip(attempts, runs, strict=True):
+            self._judge(info, planned, run)
+            infos.append(info)
+        return np.array([sum(info["reward_terms"].values()) for info in infos], dtype=float), infos
+
+    def _attempt(self, checked: CheckedAction, scenario: Scenario) -> tuple[dict[str, Any], PlannedAction | None]:
+        """The info of an action before it runs, and its plan (None when the action is unusable)."""
+        info = self._blank_info(checked)
+        if checked.value is None:
+            return info, None
+        planned = self.plan(checked.value, scenario.start, scenario.goal)
+        info["vias"] = planned.vias
+        if self.duration_action:
+            info.update(minimum_duration=planned.minimum_duration, duration_stretch=planned.stretch)
+        if planned.trajectory is None:
+            info.update(infeasible=True, message=planned.message)
+        return info, planned
+
+    def _judge(self, info: dict[str, Any], planned: PlannedAction | None, run: Run | None) -> Outcome | None:
+        """Complete ``info`` from the run (if any) with every reward term; the run's outcome."""
+        outcome = None
+        if run is not None and planned is not None and planned.trajectory is not None:
+            outcome = outcome_from_log(run.log, run.keys, acc_ref=self.acc, grounded_links=run.grounded)
+            info.update(self._outcome_info(outcome, planned.trajectory, planned.vias))
+            if self.return_log:
+                info["log"] = run.log
+        info["reward_terms"] = self._reward_terms(info, outcome)
+        if info.keys() != self._info_keys:  # a broken promise to vector envs and loggers: fail loudly
+            raise RuntimeError(f"internal error: info keys {sorted(info)} differ from {sorted(self._info_keys)}")
+        return outcome
 
     def _blank_info(self, checked: CheckedAction) -> dict[str, Any]:
-        # nothing executed: the arm stays at rest at the start; what only a motion defines is NaN
-        info: dict[str, Any] = {
-            "success": False,
-            "collision": False,
-            "contact": "",
-            "min_clearance": math.inf,
-            "clearances": np.full(self.max_obstacles, math.inf),
-            "penetration": math.nan,
-            "duration": 0.0,
-            "tracking_rms": 0.0,
-            "final_error": self._goal_error(self._require_scenario().start),
-            "via_error": math.nan,
-            "joint_limit_violation": False,
-            "acceleration_cost": math.nan,
-            "jerk_cost": math.nan,
-            "infeasible": False,
-            "message": "",
-            "invalid_action": checked.invalid,
-            "invalid_reason": checked.reason or "",
-            "vias": np.full((self.n_vias, self.robot.n_joints), np.nan),
-        }
-        if self.duration_action:
-            info.update(minimum_duration=math.nan, duration_stretch=math.nan)
-        if self.return_log:
-            info["log"] = None
+        # nothing executed: the arm stays at rest at the start
+        info = blank_info(
+            checked,
+            max_obstacles=self.max_obstacles,
+            final_error=self._goal_error(self._require_scenario().start),
+            duration_action=self.duration_action,
+            return_log=self.return_log,
+        )
+        info["vias"] = np.full((self.n_vias, self.robot.n_joints), np.nan)
         return info
 
     def _outcome_info(self, outcome: Outcome, trajectory: Trajectory, vias: np.ndarray) -> dict[str, Any]:
         error = self._goal_error(outcome.final_q)
         return {
-            "success": bool(not outcome.collided and error <= self.goal_tolerance),
+            "success": bool(not outcome.collided and self.task.goal_reached(self._require_scenario(), outcome.final_q)),
             "collision": outcome.collided,
             "contact": outcome.first_contact or "",
             "min_clearance": outcome.min_clearance,
@@ -289,21 +318,17 @@ class ViaPointTask(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def _reward_terms(self, info: dict[str, Any], outcome: Outcome | None) -> dict[str, float]:
         # every term on every step: one not charged is 0
-        w = self.weights
-        terms = {
-            "invalid": -w["invalid"] * float(info["invalid_action"]),
-            "infeasible": -w["infeasible"] * float(info["infeasible"]),
-            "success": w["success"] * float(info["success"]),
-        }
-        if outcome is None:
-            terms.update(dict.fromkeys(OUTCOME_TERMS, 0.0))
-        else:
-            terms.update(outcome_penalties(w, outcome))
-        return terms
+        return Task.reward_terms(
+            self.weights,
+            invalid=info["invalid_action"],
+            infeasible=info["infeasible"],
+            success=info["success"],
+            outcome=outcome,
+        )
 
     def _goal_error(self, q: np.ndarray) -> float:
-        """Distance to the goal that ``goal_tolerance`` is compared with (joint-space norm, rad, by default)."""
-        return float(np.linalg.norm(q - self._require_scenario().goal))
+        """The task's distance to the goal (joint-space norm, rad, unless the task says otherwise)."""
+        return self.task.goal_error(self._require_scenario(), q)
 
     def info_keys(self) -> frozenset[str]:
         """The keys of every step's ``info`` for this env's settings."""

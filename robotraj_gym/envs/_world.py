@@ -4,13 +4,24 @@ The simulator is made on first use, so an environment that never needs it
 (the 2R in ``physics=False`` mode checks collisions analytically) never
 opens a PyBullet client unless it renders.
 
-Obstacles change every episode. PyBullet never frees a removed shape (about
-4.5 KB per ``add_sphere`` measured here), and the simulator watches every
-obstacle body it has at every tick (a parked body would cost as much as a
-real one), so :meth:`SimWorld.sync` keeps exactly the episode's obstacles:
-a body whose shape matches one of the new obstacles is moved there, the rest
-are removed and the missing ones added. The envs draw obstacle sizes from
-short grids so that most bodies are reused.
+Obstacles change every episode. The simulator watches every obstacle body
+it has at every tick, so :meth:`SimWorld.set_obstacles` keeps exactly the
+episode's obstacles there: a body whose shape matches one of the new
+obstacles is moved, the rest are removed and the missing ones added. The
+simulator shares shapes between bodies of one size and parks removed bodies
+for reuse (:mod:`robotraj_gym.sim._shapes`), so a long run of episodes does
+not grow the process.
+
+**Copies.** A simulator owns a PyBullet client, which can be neither copied
+nor shared: a copy that held the same client would move the original's arm,
+and closing it would disconnect the original. So a :class:`SimWorld` is
+copied (``copy.deepcopy``, ``pickle``, ``cloudpickle``) as its
+:class:`WorldState`, the obstacles and the arm's joint state, and the copy
+builds a simulator of its own from it, with the same bodies and the arm in
+the same place, moving as fast. A world with a window (``gui=True``)
+cannot be copied (PyBullet opens one window per process) and raises
+``TypeError``. :meth:`SimWorld.snapshot` and :meth:`SimWorld.restore` are
+the same state for the environments' ``save_state`` / ``restore_state``.
 """
 
 from __future__ import annotations
@@ -25,7 +36,7 @@ from numpy.typing import NDArray
 from ..sim import GuiUnavailableError, Simulator
 from ..sim.render import default_camera, project
 
-__all__ = ["Obstacle", "SimWorld"]
+__all__ = ["Obstacle", "SimWorld", "WorldState"]
 
 _PATH, _VIAS, _GOAL = (240, 130, 20), (40, 90, 220), (40, 170, 60)
 
@@ -40,6 +51,17 @@ class Obstacle(NamedTuple):
     @property
     def shape_key(self) -> tuple[object, ...]:
         return (self.kind, *np.round(self.size, 6).tolist())
+
+
+class WorldState(NamedTuple):
+    """What a world is, apart from its PyBullet client: the obstacles and the arm's joint state.
+
+    ``arm`` is ``(q, qd)`` (rad, rad/s) when the simulator was open, None when
+    it was not made yet (the arm then starts wherever the environment puts it).
+    """
+
+    obstacles: tuple[Obstacle, ...]
+    arm: tuple[NDArray[np.float64], NDArray[np.float64]] | None
 
 
 class SimWorld:
@@ -82,12 +104,26 @@ class SimWorld:
         return Simulator(self.robot, "direct", **self.sim_options)
 
     def set_obstacles(self, obstacles: Iterable[Obstacle]) -> None:
-        """The episode's obstacles; the simulator follows when it is next used."""
-        self._wanted = list(obstacles)
-        self._synced = False
-        if self._sim is not None:
-            self._apply(self._sim, self._wanted)
-            self._synced = True
+        """The episode's obstacles; the simulator follows when it is next used through :attr:`sim`.
+
+        Nothing reaches PyBullet here: an episode whose steps never use the
+        simulator (the analytic checks) costs no ``saveState``.
+        """
+        wanted = list(obstacles)
+        if wanted != self._wanted:
+            self._wanted = wanted
+            self._synced = False
+
+    @property
+    def raw_sim(self) -> Simulator:
+        """The simulator with whatever obstacles it holds now (made if needed, not synced).
+
+        For checks of the arm alone (its own and floor contacts), which need
+        not wait for the episode's obstacles to be placed.
+        """
+        if self._sim is None:
+            self._sim = self._make_sim()
+        return self._sim
 
     def obstacle_ids(self) -> list[int]:
         """Body ids of the episode's obstacles, in slot order (syncs first)."""
@@ -113,6 +149,45 @@ class SimWorld:
             (ob.shape_key, self._add(sim, ob)) if entry is None else entry
             for entry, ob in zip(placed, obstacles, strict=True)
         ]
+
+    # ---------------------------------------------------------------- state
+    def snapshot(self) -> WorldState:
+        """The obstacles and (when the simulator is open) the arm's joint state, as copies."""
+        arm = None
+        if self._sim is not None:
+            q, qd = self._sim.joint_state()
+            arm = (q.copy(), qd.copy())
+        return WorldState(tuple(self._wanted), arm)
+
+    def restore(self, state: WorldState) -> None:
+        """Put the obstacles and the arm back as :meth:`snapshot` found them.
+
+        An arm state is put back into the simulator (made now if needed);
+        with none the simulator, if open, is left at its rest state.
+        """
+        self.set_obstacles(state.obstacles)
+        if state.arm is not None:
+            self.sim.reset(*state.arm)
+        elif self._sim is not None:
+            self._sim.reset()
+
+    def __getstate__(self) -> dict[str, Any]:
+        if self.gui:
+            raise TypeError(
+                "an environment with render_mode='human' cannot be copied or pickled: PyBullet opens one "
+                "window per process; make the copy from an env without a window"
+            )
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_sim", "_bodies", "_synced")}
+        state["_snapshot"] = self.snapshot()
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        snapshot = state.pop("_snapshot")
+        self.__dict__.update(state)
+        self._sim, self._bodies, self._synced = None, [], False
+        # a simulator of its own, in the original's state (none if the original had none yet)
+        if snapshot.arm is not None:
+            self.restore(snapshot)
 
     @staticmethod
     def _add(sim: Simulator, ob: Obstacle) -> int:

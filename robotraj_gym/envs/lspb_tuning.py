@@ -12,10 +12,12 @@ from numpy.typing import NDArray
 
 from ..planning import Trajectory, lspb_via
 from ..robots import ARMS
-from ..sim.kinematic import execute_kinematic
 from ..validation import choice, positive, positive_per_joint
 from ._common import check_action, merge_weights, try_plan
-from ._planar_task import PlanarTask
+from ._executors import KinematicExecutor, PhysicsExecutor
+from ._move_task import MoveTask
+from ._state import EpisodeStateMixin
+from ._task import Scenario
 from ._world import SimWorld
 from .via_point_2r import planar_arm
 
@@ -46,7 +48,7 @@ _SPEED_CAP = 3.0  # rad/s: URDF speeds above this are capped for planning
 _RUN_TERMS = ("success", "duration", "saturation", "tracking", "overshoot", "joint_limits")  # charged by a run
 
 
-class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
+class LSPBTuningEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """Pick per-joint blend accelerations and the duration of an LSPB move (the chapter's Example 7.1 choice).
 
     The chapter plans Example 7.1 with an acceleration "within the
@@ -116,9 +118,15 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     * v0, issue K: ``reward_terms`` always holds every term, ``log`` is
       always there with ``return_log=True``; the spec has
       ``max_episode_steps=1``.
+      Copies (``deepcopy``, ``pickle``, ``cloudpickle``) are independent
+      envs in the same state (before, they failed or shared the original's
+      PyBullet client); ``save_state`` / ``restore_state`` /
+      ``remove_state``, ``evaluate_actions`` and a public ``scenario`` and
+      ``world`` are new.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 4, "autoreset_mode": AutoresetMode.SAME_STEP}
+    EPISODE_FIELDS = ("_scenario", "_final_q")
 
     action_space: gym.spaces.Box[np.float32]
     observation_space: gym.spaces.Box[np.float32]
@@ -151,66 +159,56 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.weights = merge_weights(LSPB_REWARD_WEIGHTS, reward_weights)
         self.return_log, self.render_mode = bool(return_log), render_mode
         self.render_size = tuple(int(v) for v in render_size)
-        lo, hi = np.asarray(self.model.joint_limits, dtype=float).T
-        self._lower, self._upper = lo, hi
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n + 1,), np.float32)
-        low = np.concatenate([np.tile(lo, 2 + self.n_vias), [0.0]]).astype(np.float32)
-        high = np.concatenate([np.tile(hi, 2 + self.n_vias), [20.0]]).astype(np.float32)
-        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
-        self._points: NDArray[np.float64] | None = None  # start, vias, goal of the episode
+        self.task = MoveTask(self.model, self.n_vias, self.v_max, self.acc_limit, self.goal_tolerance)
+        self.observation_space = self.task.observation_space
+        # the kinematic run computes the ideal motion's torques: saturation is what this task is about
+        self.ideal_executor = KinematicExecutor(self._world, torques=True)
+        self.executor = PhysicsExecutor(self._world) if self.physics else self.ideal_executor
+        self._scenario: Scenario | None = None
+
+    @property
+    def scenario(self) -> Scenario | None:
+        """This episode's move (``extra["points"]``: start, vias, goal); None before the first reset."""
+        return self._scenario
+
+    @property
+    def world(self) -> SimWorld:
+        """The PyBullet side of this env."""
+        return self._world
 
     # ----------------------------------------------------------------- reset
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        options = dict(options or {})
-        rng = self.np_random
-        start, goal = self._endpoints(rng)
-        start = start if options.get("start") is None else np.asarray(options["start"], dtype=float)
-        goal = goal if options.get("goal") is None else np.asarray(options["goal"], dtype=float)
-        vias = (
-            self._vias(rng, start, goal)
-            if options.get("vias") is None
-            else np.asarray(options["vias"], dtype=float).reshape(-1, start.size)
-        )
-        points = self._points = np.vstack([start, vias, goal])
-        nominal, message = try_plan(lambda: _lspb_via(points, v_max=self.v_max, acc=self.acc_limit))
-        if nominal is None or nominal.duration <= 0.0:
-            raise ValueError(f"the move in options cannot be planned: {message or 'start and goal coincide'}")
-        self._nominal = np.asarray(nominal.durations, dtype=float)
-        self._final_q = start
+        scenario = self._scenario = self.task.new_scenario(self.np_random, dict(options or {}))
+        self._final_q = scenario.start
         if self.render_mode == "human":
-            self._world.sim.reset(start)
+            self._world.sim.reset(scenario.start)
         return self._observe(), {"minimum_duration": self.minimum_duration}
+
+    @property
+    def _nominal(self) -> NDArray[np.float64]:
+        return self._require_scenario().extra["nominal"]
+
+    def _require_scenario(self) -> Scenario:
+        if self._scenario is None:
+            raise RuntimeError("call reset() before step(): there is no episode yet")
+        return self._scenario
 
     @property
     def minimum_duration(self) -> float:
         """The move's duration at the acceleration and speed limits (s)."""
         return float(self._nominal.sum())
 
-    def _endpoints(self, rng) -> tuple[np.ndarray, np.ndarray]:
-        if self.robot_name == "planar2r":
-            return PlanarTask(self.model, (1, 1), (0.1,), 0.0).draw_endpoints(rng)
-        margin = 0.15
-        home = np.clip(np.asarray(self.model.home, dtype=float), self._lower + margin, self._upper - margin)
-        start = np.clip(home + rng.uniform(-0.6, 0.6, home.size), self._lower + margin, self._upper - margin)
-        goal = np.clip(home + rng.uniform(-0.6, 0.6, home.size), self._lower + margin, self._upper - margin)
-        return start, goal
-
-    def _vias(self, rng, start, goal) -> np.ndarray:
-        fractions = np.arange(1, self.n_vias + 1)[:, None] / (self.n_vias + 1)
-        jitter = rng.uniform(-0.3, 0.3, (self.n_vias, start.size))
-        return np.clip(start + fractions * (goal - start) + jitter, self._lower, self._upper)
-
     def _require_points(self) -> NDArray[np.float64]:
-        if self._points is None:
-            raise RuntimeError("call reset() before step(): there is no episode yet")
-        return self._points
+        """Start, vias and goal of the episode ``(n_vias + 2, n)``."""
+        return self._require_scenario().extra["points"]
 
     def _observe(self) -> NDArray[np.float32]:
-        obs = np.concatenate([self._require_points().reshape(-1), [self.minimum_duration]]).astype(np.float32)
-        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+        scenario = self._require_scenario()
+        return self.task.observe(scenario, scenario.start, np.zeros_like(scenario.start))
 
     # ------------------------------------------------------- reference actions
     def encode(self, acc: np.ndarray, stretch: float) -> np.ndarray:
@@ -231,10 +229,9 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def heuristic_action(self) -> np.ndarray:
         """The baselines' ``heuristic`` for this env: half the acceleration limit, and 10% more than the time it needs."""
-        if self._points is None:
-            raise RuntimeError("call reset() before asking for an action")
+        points = self._require_points()
         acc = 0.5 * self.acc_limit
-        needed, _ = try_plan(lambda: _lspb_via(self._points, v_max=self.v_max, acc=acc))
+        needed, _ = try_plan(lambda: _lspb_via(points, v_max=self.v_max, acc=acc))
         stretch = 1.1 * needed.duration / self.minimum_duration if needed is not None else _MAX_STRETCH
         return self.encode(acc, min(max(stretch, 1.0), _MAX_STRETCH))
 
@@ -285,41 +282,14 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return self._observe(), float(sum(terms.values())), True, False, info
 
     def _run(self, trajectory: Trajectory, info: dict[str, Any]) -> dict[str, float]:
-        sim = self._world.sim
-        log = sim.execute(trajectory) if self.physics else execute_kinematic(sim, trajectory, torques=True)
-        points = self._require_points()
-        goal, start = points[-1], points[0]
-        direction = np.sign(goal - start)
-        overshoot = float(max(0.0, np.max((log.q - goal) * direction)))
-        final_error = float(np.abs(log.q[-1] - goal).max())
-        error = log.error
-        rms = float(np.sqrt(np.mean(error * error)))
-        saturation = float(log.saturation.max())
-        peak = float(np.max(np.abs(log.torque) / log.effort_limits)) if log.torque.size else 0.0
-        success = final_error <= self.goal_tolerance and overshoot <= self.goal_tolerance
+        scenario = self._require_scenario()
+        log = self.executor.run(trajectory, scenario).log
         self._final_q = np.array(log.q[-1])
-        limits = bool(log.limit_violations)
-        info.update(
-            success=bool(success),
-            duration=log.duration,
-            saturation=saturation,
-            peak_torque_ratio=peak,
-            tracking_rms=rms,
-            overshoot=overshoot,
-            final_error=final_error,
-            joint_limit_violation=limits,
-        )
+        measures = self.task.judge(scenario, log)
+        info.update(measures)
         if self.return_log:
             info["log"] = log
-        w = self.weights
-        return {
-            "success": w["success"] * float(success),
-            "duration": -w["duration"] * log.duration / max(self.minimum_duration, 1e-9),
-            "saturation": -w["saturation"] * saturation,
-            "tracking": -w["tracking"] * rms,
-            "overshoot": -w["overshoot"] * overshoot,
-            "joint_limits": -w["joint_limits"] * float(limits),
-        }
+        return self.task.run_terms(self.weights, measures, self.minimum_duration)
 
     # ---------------------------------------------------------------- render
     def render(self) -> NDArray[np.uint8] | None:
@@ -328,7 +298,7 @@ class LSPBTuningEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 "render() without a render_mode: pass render_mode='rgb_array' or 'human' to the constructor"
             )
             return None
-        if self._points is not None:
+        if self._scenario is not None:
             self._world.sim.reset(self._final_q)
         if self.render_mode == "human":
             return None

@@ -8,15 +8,22 @@
   it as its ``straight_action()``.
 * ``random``: uniform actions in the action Box.
 * ``heuristic``: a geometric rule, see :func:`heuristic_action`.
+* ``cem``: the cross-entropy method on the episode's own rewards, without
+  physics (:func:`cem_action`): a search baseline, not a policy, since it
+  tries hundreds of actions per episode through ``evaluate_actions``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BASELINES", "baseline_policy", "heuristic_action", "sequential_heuristic_action"]
+__all__ = ["BASELINES", "baseline_policy", "cem_action", "heuristic_action", "sequential_heuristic_action"]
 
-BASELINES = ("straight", "random", "heuristic")
+BASELINES = ("straight", "random", "heuristic", "cem")
+
+#: The cross-entropy search's defaults: K actions per round, the best ones kept, rounds,
+#: the first round's spread (in action units), how much of the old spread a round keeps.
+CEM_POPULATION, CEM_ELITES, CEM_ITERATIONS, CEM_INITIAL_STD, CEM_SMOOTHING = 64, 8, 4, 0.5, 0.2
 
 
 #: Clearance (m) the heuristic wants between the via polyline and every obstacle.
@@ -45,7 +52,7 @@ def heuristic_action(env) -> np.ndarray:
         return own()
     if callable(getattr(env, "via_point", None)):  # one via point per step (SequentialVia2R)
         return sequential_heuristic_action(env)
-    task, scenario = getattr(env, "task", None), getattr(env, "_scenario", None)
+    task, scenario = getattr(env, "task", None), getattr(env, "scenario", None)
     if task is None or scenario is None or not hasattr(task, "polyline_clearance"):
         return env.straight_action()
     start, goal = scenario.start, scenario.goal
@@ -78,8 +85,7 @@ def sequential_heuristic_action(env) -> np.ndarray:
     like the one-shot rule it looks at the polyline, not at the executed
     cubic or quintic segment, which starts with the arm's current velocity.
     """
-    scenario = env._require_scenario()
-    task = env.task
+    scenario, task, now = env.scenario, env.task, env.commanded_q
     centers, radii = scenario.extra["centers"], scenario.extra["radii"]
     if len(radii) == 0:
         return env.straight_action()
@@ -89,14 +95,61 @@ def sequential_heuristic_action(env) -> np.ndarray:
     polylines = []
     for block in blocks:
         via, final = env.via_point(block)
-        polylines.append(np.vstack([env._q, scenario.goal, scenario.goal] if final else [env._q, via, scenario.goal]))
+        polylines.append(np.vstack([now, scenario.goal, scenario.goal] if final else [now, via, scenario.goal]))
     clearance = task.polyline_clearance(np.array(polylines), centers, radii)
     good = np.flatnonzero(clearance >= HEURISTIC_MARGIN)
     best = int(good[0]) if good.size else int(np.argmax(clearance))
     return env.encode(blocks[best])
 
 
+def cem_action(
+    env,
+    rng: np.random.Generator,
+    *,
+    population: int = CEM_POPULATION,
+    elites: int = CEM_ELITES,
+    iterations: int = CEM_ITERATIONS,
+    initial_std: float = CEM_INITIAL_STD,
+    smoothing: float = CEM_SMOOTHING,
+) -> np.ndarray:
+    """The best action the cross-entropy method finds for the env's current state.
+
+    A Gaussian over the action Box, centred on the straight action with
+    ``initial_std`` per entry; each round draws ``population`` actions
+    (clipped into the Box), judges them all with
+    ``env.evaluate_actions`` (no physics, the env unchanged), and moves the
+    Gaussian to the mean and spread of the ``elites`` best, keeping
+    ``smoothing`` of the old values. Returns the best action judged in any
+    round (float32), the straight action included, so it is never worse
+    than the straight action on the judged rewards. The judged rewards are the ideal-tracking ones: with physics
+    the executed reward can differ.
+    """
+    for name, value, low in (("population", population, 2), ("elites", elites, 1), ("iterations", iterations, 1)):
+        if int(value) != value or value < low:
+            raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+    if elites > population:
+        raise ValueError(f"elites must be at most population ({population}), got {elites}")
+    space = env.action_space
+    low, high = space.low.astype(float), space.high.astype(float)
+    mean = np.asarray(env.straight_action(), dtype=float)
+    std = np.full(mean.shape, float(initial_std))
+    best, best_reward = mean.copy(), -np.inf
+    for iteration in range(int(iterations)):
+        actions = np.clip(mean + std * rng.standard_normal((int(population), mean.size)), low, high)
+        if iteration == 0:
+            actions[0] = mean  # the straight action is judged too: the search never returns worse
+        rewards, _ = env.evaluate_actions(actions)
+        order = np.argsort(-rewards, kind="stable")
+        if rewards[order[0]] > best_reward:
+            best, best_reward = actions[order[0]].copy(), float(rewards[order[0]])
+        top = actions[order[: int(elites)]]
+        mean = smoothing * mean + (1.0 - smoothing) * top.mean(axis=0)
+        std = smoothing * std + (1.0 - smoothing) * top.std(axis=0)
+    return best.astype(np.float32)
+
+
 def baseline_policy(name: str, *, seed: int = 0):
+    """A policy ``(obs, env) -> action`` for a baseline name of :data:`BASELINES` (``env`` the unwrapped env)."""
     if name not in BASELINES:
         raise ValueError(f"baseline must be one of {BASELINES}, got {name!r}")
     if name == "straight":
@@ -104,6 +157,8 @@ def baseline_policy(name: str, *, seed: int = 0):
     if name == "heuristic":
         return lambda obs, env: heuristic_action(env)
     rng = np.random.default_rng(seed)
+    if name == "cem":
+        return lambda obs, env: cem_action(env, rng)
 
     def random_action(obs, env):
         space = env.action_space

@@ -69,8 +69,9 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -92,6 +93,8 @@ __all__ = [
     "MoveClearance",
     "ObstacleLike",
     "Obstacles",
+    "PathCheck",
+    "TickBounds",
     "arm_capsules",
     "capsule_clearance",
     "segment_box_distance",
@@ -434,6 +437,108 @@ class MoveClearance:
     def must_collide(self) -> bool:
         """Some obstacle is surely penetrated: the inner capsules overlap it."""
         return bool((self.upper < 0.0).any())
+
+
+@dataclass(frozen=True)
+class TickBounds:
+    """Bounds on PyBullet's signed distances at every tick of a sampled path (:meth:`ArmCapsules.path_bounds`).
+
+    ``N`` ticks, ``K`` capsules, ``M`` obstacles, ``P`` self pairs; all in m.
+
+    * ``outer (N, M)``: a lower bound of PyBullet's clearance at every tick:
+      the outer capsules' exact clearance at the ``evaluated`` ticks, a
+      travel bound from the nearest evaluated ticks elsewhere;
+      ``outer_capsule (N, M)`` is the capsule of the minimum (-1 where not
+      evaluated).
+    * ``inner (N, M)``: an upper bound of PyBullet's clearance (the inner
+      capsules) at the evaluated ticks where ``outer`` is below
+      ``inner_below`` (+inf, no claim, elsewhere); ``inner_capsule`` its
+      capsule.
+    * ``floor (N, K)``: a lower bound of each outer capsule's height above
+      the floor; ``floor_inner (N, K)``: the inner capsule's height at the
+      evaluated ticks (+inf elsewhere).
+    * ``self_lower (N, P)``: a lower bound of the clearance of each pair of
+      :attr:`ArmCapsules.self_pairs`.
+
+    Every tick that is not evaluated has ``outer`` at least ``min(best,
+    near)`` for every obstacle (``best`` the smallest evaluated value of
+    that obstacle), and ``floor`` and ``self_lower`` above zero, so the
+    minimum over the evaluated ticks is the outer capsules' minimum over
+    the whole path whenever it is below ``near``.
+    """
+
+    outer: _F
+    outer_capsule: NDArray[np.intp]
+    inner: _F
+    inner_capsule: NDArray[np.intp]
+    floor: _F
+    floor_inner: _F
+    self_lower: _F
+    evaluated: NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class PathCheck:
+    """The outer capsules along the ticks of a sampled path, refined where it matters (:meth:`ArmCapsules.path_check`).
+
+    ``E`` evaluated ticks, ``K`` capsules, ``M`` obstacles, ``P`` self pairs;
+    all in m. ``ticks (E,)`` are the evaluated ticks (sorted), ``outer
+    (E, K, M)``, ``floor (E, K)`` and ``pairs (E, P)`` the outer capsules'
+    clearance to each obstacle, height above the floor and self-pair
+    clearance there (lower bounds; obstacles exact below ``near``, a self
+    pair exact wherever its travel bound let it reach zero, else that
+    bound, above zero). Every tick where
+    an outer capsule touches an obstacle, the floor (capsules of
+    ``floor_caps``) or another capsule of a self pair is evaluated, so its
+    contacts up to the first obstacle or floor contact are all in these
+    arrays (unless ``stopped``); after it, only each obstacle's minimum and
+    the deepest floor contact are refined.
+
+    ``lower (M,)`` bounds each obstacle's outer clearance at every tick of
+    the path from below; ``best (M,)`` is the smallest evaluated one (at
+    tick ``best_tick``): ``lower <= outer minimum <= best``, and ``best -
+    lower <= tol`` wherever ``best`` is below ``near``. ``stopped``: the
+    check ended early at a contact (``stop``) or below ``stop_below``.
+    """
+
+    n_ticks: int
+    ticks: NDArray[np.intp]
+    outer: _F
+    floor: _F
+    pairs: _F
+    lower: _F
+    best: _F
+    best_tick: NDArray[np.intp]
+    stopped: bool
+
+    def contact_ticks(
+        self, floor_caps: NDArray[np.intp]
+    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.bool_]]:
+        """Per evaluated tick ``(E,)``: an obstacle, the floor (``floor_caps``) or a self pair within the outer capsules."""
+        obstacle: NDArray[np.bool_] = np.asarray((self.outer <= 0.0).any(axis=(1, 2)), dtype=bool)
+        floor: NDArray[np.bool_] = np.asarray((self.floor[:, floor_caps] <= 0.0).any(axis=1), dtype=bool)
+        pair: NDArray[np.bool_] = np.asarray((self.pairs <= 0.0).any(axis=1), dtype=bool)
+        return obstacle, floor, pair
+
+
+def _lever_travel(joint_cum: _F, lever: _F, a: NDArray[np.intp], b: NDArray[np.intp]) -> _F:
+    """How far each column of ``lever`` can move from tick ``a`` to tick ``b`` (``joint_cum``: the joints' travel so far)."""
+    out: _F = (joint_cum[b] - joint_cum[a]) @ lever
+    return out
+
+
+def _propagated(index: NDArray[np.intp], values: _F, cum: _F) -> _F:
+    """Lower bounds at every tick from exact ``values`` at the sorted ticks ``index`` (first and last included).
+
+    ``cum (N, ...)``: the cumulative travel bound of each column; a value can
+    fall by at most the travel between two ticks, from either side.
+    """
+    ticks = np.arange(cum.shape[0])
+    nxt = np.searchsorted(index, ticks)
+    prv = np.searchsorted(index, ticks, side="right") - 1
+    c = cum.reshape(cum.shape + (1,) * (values.ndim - cum.ndim))
+    out: _F = np.maximum(values[prv] - (c - c[index[prv]]), values[nxt] - (c[index[nxt]] - c))
+    return out
 
 
 # ----------------------------------------------------------------- fitting
@@ -786,6 +891,232 @@ class ArmCapsules:
         pair_lower = np.minimum(pair.min(axis=0), pair_bound.min(axis=0, initial=math.inf))
         return self._summary(flat, s, outer, ends, step, pair_lower, obstacles, math.nan)
 
+    @property
+    def capsule_link_index(self) -> NDArray[np.intp]:
+        """``(K,)``: the PyBullet link index (-1: the base) each capsule rides on."""
+        out: NDArray[np.intp] = self._capsule_link.copy()
+        return out
+
+    def path_bounds(
+        self,
+        qs: ArrayLike,
+        obstacles: Obstacles,
+        *,
+        near: float = 0.1,
+        inner_below: float = 0.1,
+        stride: int = 8,
+    ) -> TickBounds:
+        """Per-tick bounds of PyBullet's clearance along the configurations ``qs (N, n)`` (see :class:`TickBounds`).
+
+        Every ``stride``-th tick (and the last) is evaluated first; between
+        evaluated ticks each capsule moves at most ``|q_i+1 - q_i| @
+        lever_arms`` per tick, which bounds the others. Ticks whose bound
+        of some obstacle falls below ``min(best, near)``, or whose floor or
+        self-pair bound reaches zero (moving capsules), are evaluated next,
+        until none is left. Only the ticks of the path count (a servo loop
+        checks ticks), not the motion between them.
+        """
+        flat = self._check_q(qs, "qs").reshape(-1, self.n_joints)
+        near = positive("near", near)
+        stride = int(positive("stride", stride))
+        n_ticks, k_count, m = flat.shape[0], self.n_capsules, len(obstacles)
+        p_count = len(self.self_pairs)
+        dq = np.abs(np.diff(flat, axis=0))
+        cum = np.concatenate([np.zeros((1, k_count)), np.cumsum(dq @ self.lever_arms, axis=0)])
+        pair_cum = np.concatenate([np.zeros((1, p_count)), np.cumsum(dq @ self._pair_lever, axis=0)])
+        outer = np.full((n_ticks, k_count, m), np.nan)
+        floor = np.full((n_ticks, k_count), np.nan)
+        pairs = np.full((n_ticks, p_count), np.nan)
+        inner_ends = (np.zeros((3, n_ticks, k_count)), np.zeros((3, n_ticks, k_count)))
+        evaluated = np.zeros(n_ticks, dtype=bool)
+        todo = np.unique(np.r_[np.arange(0, n_ticks, stride), n_ticks - 1])
+        moving = self.moving
+        limit = np.full(m, near)  # farther box pairs keep a cheap lower bound: exactness is only needed below near
+        while todo.size:
+            oa, ob, ia, ib = self._ends4(flat[todo])
+            outer[todo] = _clearance3(oa, ob, self.outer_radius, obstacles, limit)
+            floor[todo] = np.minimum(oa[2], ob[2]) - self.outer_radius
+            if p_count:
+                pairs[todo] = self._pair_values(oa, ob)
+            inner_ends[0][:, todo], inner_ends[1][:, todo] = ia, ib
+            evaluated[todo] = True
+            index = np.flatnonzero(evaluated)
+            need = np.zeros(n_ticks, dtype=bool)
+            if m:
+                bound = _propagated(index, outer[index], cum).min(axis=1)  # (N, M)
+                best = outer[index].min(axis=(0, 1))
+                need |= (bound < np.maximum(np.minimum(best, near), 0.0)).any(axis=1)  # every possible contact too
+            floor_bound = _propagated(index, floor[index], cum)
+            need |= (floor_bound[:, moving] <= 0.0).any(axis=1)
+            if p_count:
+                need |= (_propagated(index, pairs[index], pair_cum) <= 0.0).any(axis=1)
+            todo = np.flatnonzero(need & ~evaluated)
+        index = np.flatnonzero(evaluated)
+        floor_lower = _propagated(index, floor[index], cum)
+        floor_lower[index] = floor[index]
+        self_lower = _propagated(index, pairs[index], pair_cum) if p_count else np.zeros((n_ticks, 0))
+        outer_capsule = np.full((n_ticks, m), -1, dtype=np.intp)
+        inner = np.full((n_ticks, m), math.inf)
+        inner_capsule = np.full((n_ticks, m), -1, dtype=np.intp)
+        if m:
+            lower = _propagated(index, outer[index], cum)
+            lower[index] = outer[index]
+            outer_min = lower.min(axis=1)
+            outer_capsule[index] = outer[index].argmin(axis=1)
+            close = index[(outer_min[index] < inner_below).any(axis=1)]
+            if close.size:
+                ia, ib = inner_ends[0][:, close], inner_ends[1][:, close]
+                values = _clearance3(ia, ib, self.inner_radius, obstacles, np.full(m, inner_below), fill=math.inf)
+                inner[close] = values.min(axis=1)
+                inner_capsule[close] = values.argmin(axis=1)
+        else:
+            outer_min = np.zeros((n_ticks, 0))
+        floor_inner = np.full((n_ticks, k_count), math.inf)
+        floor_inner[index] = np.minimum(inner_ends[0][2][index], inner_ends[1][2][index]) - self.inner_radius
+        return TickBounds(
+            outer=outer_min,
+            outer_capsule=outer_capsule,
+            inner=inner,
+            inner_capsule=inner_capsule,
+            floor=floor_lower,
+            floor_inner=floor_inner,
+            self_lower=self_lower,
+            evaluated=evaluated,
+        )
+
+    def path_check(
+        self,
+        qs: ArrayLike,
+        obstacles: Obstacles,
+        *,
+        floor_caps: ArrayLike | None = None,
+        pairs: bool = True,
+        near: float = 0.1,
+        tol: float = 0.005,
+        stride: int = 16,
+        stop: bool = False,
+        stop_below: float | None = None,
+    ) -> PathCheck:
+        """The outer capsules along the ticks ``qs (N, n)`` of a path, evaluated coarse to fine (see :class:`PathCheck`).
+
+        Every ``stride``-th tick (and the last) is evaluated first. Between
+        two evaluated ticks a and b a capsule moves at most ``T = travel(a,
+        b)`` (``|q_i+1 - q_i| @ lever_arms`` summed), so every value in
+        between is at least ``(f_a + f_b - T) / 2``. An interval gets its
+        middle tick evaluated, until none does, when its bound reaches zero
+        before the first contact found (obstacles, the floor of
+        ``floor_caps`` (default: the moving capsules), self pairs when
+        ``pairs``), or falls more than ``tol`` below an obstacle's smallest
+        value (below ``near``) or the deepest floor contact. ``stop``: end at the
+        first evaluated contact; ``stop_below``: end as soon as an obstacle
+        is evaluated below it (a decision needs no more).
+        """
+        flat = self._check_q(qs, "qs").reshape(-1, self.n_joints)
+        near = positive("near", near)
+        stride = int(positive("stride", stride))
+        if tol < 0.0 or not math.isfinite(tol):
+            raise InvalidArgumentError(f"tol must be finite and >= 0, got {tol}", argument="tol", asked=tol)
+        caps = np.flatnonzero(self.moving) if floor_caps is None else np.asarray(floor_caps, dtype=np.intp)
+        n_ticks, k_count, m = flat.shape[0], self.n_capsules, len(obstacles)
+        p_count = len(self.self_pairs) if pairs else 0
+        # each joint's travel so far: a capsule's (or a pair's) is its lever arms times it (the sum is linear)
+        joint_cum = np.concatenate([np.zeros((1, self.n_joints)), np.cumsum(np.abs(np.diff(flat, axis=0)), axis=0)])
+        cum = joint_cum @ self.lever_arms
+        pair_lever = self._pair_lever[:, :p_count]
+        pair_travel = partial(_lever_travel, joint_cum, pair_lever)
+
+        outer = np.full((n_ticks, k_count, m), np.nan)
+        floor = np.full((n_ticks, k_count), np.nan)
+        pair_values = np.full((n_ticks, p_count), np.nan)
+        evaluated = np.zeros(n_ticks, dtype=bool)
+        limit = np.full(m, near)
+        todo = np.unique(np.r_[np.arange(0, n_ticks, stride), n_ticks - 1])
+        best = np.full(m, math.inf)
+        stopped = False
+        # the intervals the ticks of ``todo`` split and the self pairs to evaluate there (None: all, the first round)
+        split: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]] | None = None
+        while todo.size:
+            oa, ob = self._ends(flat[todo])
+            if m:
+                outer[todo] = _clearance3(oa, ob, self.outer_radius, obstacles, limit)
+                best = np.minimum(best, outer[todo].min(axis=(0, 1)))
+            floor[todo] = np.minimum(oa[2], ob[2]) - self.outer_radius
+            if p_count:
+                pair_values[todo] = self._pair_round(oa, ob, todo, split, pair_values, pair_travel)
+            evaluated[todo] = True
+            if stop_below is not None and m and bool((best < stop_below).any()):
+                stopped = True
+                break
+            if stop and (
+                (m and bool((outer[todo] <= 0.0).any()))
+                or bool((floor[todo][:, caps] <= 0.0).any())
+                or (p_count and bool((pair_values[todo] <= 0.0).any()))
+            ):
+                stopped = True
+                break
+            index = np.flatnonzero(evaluated)
+            a, b = index[:-1], index[1:]
+            gap = b - a > 1
+            a, b = a[gap], b[gap]
+            if not a.size:
+                break
+            travel = cum[b] - cum[a]  # (I, K)
+            # contacts matter up to the first one (obstacle or floor): every tick before it that may touch is looked at
+            touching = (floor[index][:, caps] <= 0.0).any(axis=1)
+            if m:
+                touching |= (outer[index] <= 0.0).any(axis=(1, 2))
+            first = int(index[touching][0]) if touching.any() else n_ticks
+            early = a < first
+            need = np.zeros(a.size, dtype=bool)
+            if m:
+                bound = ((outer[a] + outer[b] - travel[:, :, None]) / 2.0).min(axis=1)  # (I, M)
+                need |= (bound < np.minimum(best, near) - tol).any(axis=1)  # each obstacle's minimum, to tol
+                need |= early & (bound <= 0.0).any(axis=1)
+            if caps.size:
+                floor_bound = (floor[a][:, caps] + floor[b][:, caps] - travel[:, caps]) / 2.0
+                floor_best = np.nanmin(floor[index][:, caps], axis=0)
+                need |= (floor_bound < np.minimum(floor_best, 0.0) - tol).any(axis=1)  # the deepest floor contact
+                need |= early & (floor_bound <= 0.0).any(axis=1)
+            pair_need = np.zeros((a.size, p_count), dtype=bool)
+            if p_count:
+                pair_need = early[:, None] & (pair_values[a] + pair_values[b] - pair_travel(a, b) <= 0.0)
+                need |= pair_need.any(axis=1)
+            todo = (a[need] + b[need]) // 2
+            split = (a[need], b[need], pair_need[need])
+        index = np.flatnonzero(evaluated)
+        lower = best.copy()
+        best_tick = np.zeros(m, dtype=np.intp)
+        if m:
+            per_tick = outer[index].min(axis=1)  # (E, M)
+            best_tick = index[per_tick.argmin(axis=0)]
+            if not stopped and index.size > 1:
+                a, b = index[:-1], index[1:]
+                gap = b - a > 1  # intervals with ticks inside
+                a, b = a[gap], b[gap]
+                travel = cum[b] - cum[a]
+                bound = ((outer[a] + outer[b] - travel[:, :, None]) / 2.0).min(axis=1)
+                lower = np.minimum(best, bound.min(axis=0, initial=math.inf))
+            elif stopped:
+                lower = np.full(m, -math.inf)  # not looked at everywhere: no bound
+        return PathCheck(
+            n_ticks=n_ticks,
+            ticks=index,
+            outer=outer[index],
+            floor=floor[index],
+            pairs=pair_values[index],
+            lower=lower,
+            best=best,
+            best_tick=best_tick,
+            stopped=stopped,
+        )
+
+    def inner_clearance(self, q: ArrayLike, obstacles: Obstacles) -> _F:
+        """``(..., M)``: the inner capsules' smallest clearance to each obstacle at ``q`` (PyBullet's is at most this)."""
+        qs = self._check_q(q)
+        a, b = self._ends(qs.reshape(-1, self.n_joints), inner=True)
+        out: _F = _clearance3(a, b, self.inner_radius, obstacles).min(axis=1).reshape(*qs.shape[:-1], len(obstacles))
+        return out
+
     # ------------------------------------------------------- kinematics
     def _prepare_kinematics(self) -> None:
         """Per joint, the constant parts of ``origin @ Rot(axis, q)`` (Rodrigues: R0 + sin q R0 K + (1 - cos q) R0 K^2).
@@ -911,6 +1242,19 @@ class ArmCapsules:
         clear = _clearance3(a, b, self.outer_radius, obstacles, np.zeros(len(obstacles)))
         out: NDArray[np.bool_] = (clear.min(axis=1) <= 0.0).reshape(*qs.shape[:-1], len(obstacles))
         return out
+
+    def ends(self, q: ArrayLike) -> tuple[_F, _F]:
+        """Outer segment ends ``a, b`` ``(3, N, K)`` (coordinate first) at the configurations ``q (N, n)``."""
+        return self._ends(self._check_q(q).reshape(-1, self.n_joints))
+
+    def clearance_bound(self, q: ArrayLike, obstacles: Obstacles, limit: float) -> _F:
+        """``(N, K, M)``: the outer capsules' clearance at ``q (N, n)``, exact up to ``limit`` (m), a lower bound above."""
+        a, b = self.ends(q)
+        return self.clearance_bound_ends(a, b, obstacles, limit)
+
+    def clearance_bound_ends(self, a: _F, b: _F, obstacles: Obstacles, limit: float) -> _F:
+        """:meth:`clearance_bound` of outer segment ends ``(3, N, K)`` (from :meth:`ends`)."""
+        return _clearance3(a, b, self.outer_radius, obstacles, np.full(len(obstacles), float(limit)))
 
     def floor_clearance(self, q: ArrayLike, *, inner: bool = False) -> _F:
         """Height ``(..., K)`` of every capsule above the floor z = 0 (negative: below it)."""
@@ -1049,6 +1393,42 @@ class ArmCapsules:
             exact = _segment_segment3(a[:, rows, ci], b[:, rows, ci], a[:, rows, cj], b[:, rows, cj])
             values[rows, cols] = exact - self.outer_radius[ci] - self.outer_radius[cj]
         return values
+
+    def _pair_round(
+        self,
+        oa: _F,
+        ob: _F,
+        todo: NDArray[np.intp],
+        split: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]] | None,
+        pair_values: _F,
+        pair_travel: Callable[[NDArray[np.intp], NDArray[np.intp]], _F],
+    ) -> _F:
+        """Self-pair values ``(T, P)`` at the ticks ``todo`` (segment ends ``oa``, ``ob``) of :meth:`path_check`.
+
+        ``split`` None (the first round): every pair, exactly. Else the
+        intervals ``(left, right)`` each tick splits and the pairs whose
+        bound reached zero there: those exactly, the others the travel bound
+        from both ends (a lower bound, above zero).
+        """
+        p_count = pair_values.shape[1]
+        if split is None:
+            out: _F = self._pair_values(oa, ob)[:, :p_count]
+            return out
+        left, right, wanted = split
+        values: _F = np.maximum(
+            pair_values[left] - pair_travel(left, todo), pair_values[right] - pair_travel(todo, right)
+        )
+        rows, cols = np.nonzero(wanted)
+        if rows.size:
+            values[rows, cols] = self._pair_entries(oa, ob, rows, cols)
+        return values
+
+    def _pair_entries(self, a: _F, b: _F, rows: NDArray[np.intp], cols: NDArray[np.intp]) -> _F:
+        """The exact clearance of self pairs ``cols`` at rows ``rows`` of the segment ends ``(3, N, K)``."""
+        ci, cj = self.self_pairs[cols, 0], self.self_pairs[cols, 1]
+        exact = _segment_segment3(a[:, rows, ci], b[:, rows, ci], a[:, rows, cj], b[:, rows, cj])
+        out: _F = exact - self.outer_radius[ci] - self.outer_radius[cj]
+        return out
 
     def _summary(
         self,

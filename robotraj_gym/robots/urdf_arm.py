@@ -129,6 +129,7 @@ class UrdfArm:
 
     def __init__(self, name: str, spec: ArmSpec) -> None:
         self.name = name
+        self.spec = spec
         self.urdf_path = Path(pybullet_data.getDataPath()) / spec.urdf
         self._client: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
         self._body: int = self._bullet.loadURDF(os.fspath(self.urdf_path), useFixedBase=True)
@@ -175,6 +176,12 @@ class UrdfArm:
 
     def __repr__(self) -> str:
         return f"UrdfArm({self.name!r}, n_joints={self.n_joints}, ee={self.ee_link_name!r})"
+
+    def __reduce__(self) -> tuple[type[UrdfArm], tuple[str, ArmSpec]]:
+        # A copy (deepcopy, pickle, cloudpickle) is the same arm in a PyBullet client of its own:
+        # copying the client's handle would share the physics server, and the copy's
+        # disconnect would close the original's.
+        return (UrdfArm, (self.name, self.spec))
 
     # -------------------------------------------------------------- client
     def close(self) -> None:

@@ -255,10 +255,11 @@ class SimArm:
             )
 
     # ---------------------------------------------------------------- state
-    def go_to(self, q) -> None:
-        """Put the joints at ``q`` at rest (zero velocity, explicitly)."""
-        for index, value in zip(self.joints, np.asarray(q, dtype=float).tolist(), strict=True):
-            self.client.resetJointState(self.body, index, value, 0.0)
+    def go_to(self, q, qd=None) -> None:
+        """Put the joints at ``q``, at rest (zero velocity, explicitly) or moving at ``qd``."""
+        speeds = np.zeros(len(self.joints)) if qd is None else np.asarray(qd, dtype=float)
+        for index, value, speed in zip(self.joints, np.asarray(q, dtype=float).tolist(), speeds.tolist(), strict=True):
+            self.client.resetJointState(self.body, index, value, speed)
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured joint positions and velocities."""

@@ -41,7 +41,7 @@ import pybullet
 from .log import ExecutionLog
 from .setpoints import setpoints
 
-__all__ = ["KINEMATIC_CONTROL", "KinematicRun", "execute_kinematic"]
+__all__ = ["KINEMATIC_CONTROL", "KinematicRun", "execute_kinematic", "link_pair_distances", "probe_pose"]
 
 #: The ``control`` label of a kinematic run in its :class:`ExecutionLog`.
 KINEMATIC_CONTROL = "kinematic"
@@ -177,3 +177,53 @@ def link_positions(sim, q) -> np.ndarray:
     links = [link for link in sim.arm.link_names if link >= 0]
     states = sim.client.getLinkStates(sim.body, links, computeForwardKinematics=1)
     return np.array([s[4] for s in states])
+
+
+def probe_pose(sim, q, obstacles=(), radius: float = 0.0):
+    """What one tick of a kinematic run sees at the pose ``q``: touching points and obstacle distances.
+
+    Returns ``(contacts, distances)``: ``contacts`` lists ``(kind, other
+    body, link, other link, depth)`` of every point really in contact (as
+    the contact monitor reads them: ``kind`` ``"obstacle"``, ``"self"`` or
+    ``"ground"``, PyBullet link indices, a self pair lowest link first,
+    depth >= 0 in m); ``distances`` the smallest ``getClosestPoints``
+    distance to each body of ``obstacles`` within ``radius`` (``inf`` when
+    nothing is that close). The arm is left at ``q``, at rest.
+    """
+    cid, body, arm = sim.client._client, sim.body, sim.arm
+    pybullet.resetJointStatesMultiDof(
+        body, arm.joints, [[float(v)] for v in q], [[0.0]] * len(arm.joints), physicsClientId=cid
+    )
+    pybullet.performCollisionDetection(cid)
+    contacts = []
+    for p in pybullet.getContactPoints(body, -1, -2, -2, cid):
+        if p[8] > 0.0:
+            continue
+        other, link, other_link = (p[2], p[3], p[4]) if p[1] == body else (p[1], p[4], p[3])
+        kind = "self" if other == body else ("ground" if other == sim.plane else "obstacle")
+        if kind == "self" and link > other_link:
+            link, other_link = other_link, link
+        contacts.append((kind, other, link, other_link, -p[8]))
+    distances = []
+    for ob in obstacles:
+        points = pybullet.getClosestPoints(body, ob, radius, physicsClientId=cid)
+        distances.append(min((p[8] for p in points), default=float("inf")))
+    return contacts, distances
+
+
+def link_pair_distances(sim, qs, pairs, radius: float) -> np.ndarray:
+    """``(N, P)``: PyBullet's distance between the arm's own links of each pair at each pose of ``qs``.
+
+    ``pairs`` are PyBullet link index pairs; a pair farther apart than
+    ``radius`` reads ``radius``. The arm is left at the last pose, at rest.
+    """
+    cid, body, arm = sim.client._client, sim.body, sim.arm
+    zero = [[0.0]] * len(arm.joints)
+    out = np.full((len(qs), len(pairs)), float(radius))
+    for i, q in enumerate(np.asarray(qs, dtype=float).tolist()):
+        pybullet.resetJointStatesMultiDof(body, arm.joints, [[v] for v in q], zero, physicsClientId=cid)
+        for j, (a, b) in enumerate(pairs):
+            points = pybullet.getClosestPoints(body, body, radius, a, b, physicsClientId=cid)
+            if points:
+                out[i, j] = min(p[8] for p in points)
+    return out

@@ -350,15 +350,20 @@ class Simulator:
             raise ValueError(f"{obstacle!r} is not an obstacle of this simulator (obstacles: {list(self._obstacles)})")
 
     # ------------------------------------------------------------------ state
-    def reset(self, q=None) -> None:
+    def reset(self, q=None, qd=None) -> None:
         """Back to the rest state (``restoreState``: no reloading), every velocity zero.
 
-        With ``q`` the arm is then placed at ``q`` (rad), at rest.
+        With ``q`` the arm is then placed at ``q`` (rad), at rest, or moving
+        at ``qd`` (rad/s) when that is given too (as a saved joint state is
+        put back).
         """
         target = None if q is None else vector("q", q, self.n_joints)
+        if qd is not None and target is None:
+            raise ValueError("reset(qd=...) needs q as well: a joint velocity without a position")
+        speed = None if qd is None else vector("qd", qd, self.n_joints)
         self.client.restoreState(self._state)
         if target is not None:
-            self.arm.go_to(target)
+            self.arm.go_to(target, speed)
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured joint positions (rad) and velocities (rad/s)."""
@@ -525,6 +530,14 @@ class Simulator:
 
     def __enter__(self) -> Simulator:
         return self
+
+    def __reduce__(self):
+        # A field-by-field copy would share this PyBullet client, and its close() (or __del__)
+        # would disconnect the original; the envs copy their world by rebuilding it.
+        raise TypeError(
+            "a Simulator owns a PyBullet client and cannot be copied or pickled; "
+            "make a new Simulator (environments copy theirs by rebuilding it)"
+        )
 
     def __exit__(self, *exc) -> None:
         self.close()
