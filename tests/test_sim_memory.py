@@ -176,10 +176,12 @@ def test_the_arm_envs_obstacle_churn_does_not_grow_rss():
         world.sim  # noqa: B018 - makes the simulator
         for _ in range(200):
             world.set_obstacles(obstacles())
+            world.sim  # noqa: B018 - the obstacles reach PyBullet when the simulator is used, as in a step
         gc.collect()
         before = rss_bytes()
         for _ in range(1500):
             world.set_obstacles(obstacles())
+            world.sim  # noqa: B018
         gc.collect()
         grown = rss_bytes() - before
         info = world.sim.obstacle_bodies.info()

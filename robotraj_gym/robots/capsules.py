@@ -80,7 +80,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import ConvexHull, cKDTree
 from scipy.spatial.transform import Rotation
 
-from ..validation import InvalidArgumentError, choice, finite, positive, positive_array, stack_of, vector
+from ..validation import InvalidArgumentError, choice, finite, in_range, positive, positive_array, stack_of, vector
 
 if TYPE_CHECKING:
     from .urdf_arm import UrdfArm
@@ -1014,8 +1014,7 @@ class ArmCapsules:
         flat = self._check_q(qs, "qs").reshape(-1, self.n_joints)
         near = positive("near", near)
         stride = int(positive("stride", stride))
-        if tol < 0.0 or not math.isfinite(tol):
-            raise InvalidArgumentError(f"tol must be finite and >= 0, got {tol}", argument="tol", asked=tol)
+        tol = in_range("tol", tol, 0.0, math.inf, high_open=True)
         caps = np.flatnonzero(self.moving) if floor_caps is None else np.asarray(floor_caps, dtype=np.intp)
         n_ticks, k_count, m = flat.shape[0], self.n_capsules, len(obstacles)
         p_count = len(self.self_pairs) if pairs else 0
