@@ -149,9 +149,9 @@ class ArmTask(Task):
             return super().goal_error(scenario, q)
         return float(np.linalg.norm(self._tool(q) - scenario.extra["target"]))
 
-    def goal_reached(self, scenario: Scenario, q: NDArray[np.float64]) -> bool:
-        tolerance = self.goal_tolerance if self.goal_kind == "joints" else self.position_tolerance
-        return self.goal_error(scenario, q) <= tolerance
+    def reaches_goal(self, error: float) -> bool:
+        """Within ``goal_tolerance`` (rad) of a joint goal, or ``position_tolerance`` (m) of a position goal."""
+        return error <= (self.goal_tolerance if self.goal_kind == "joints" else self.position_tolerance)
 
     # --------------------------------------------------------------- geometry
     def sim_of(self, obstacles: list[Obstacle]) -> Callable[[bool], Any]:

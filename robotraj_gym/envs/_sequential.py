@@ -132,25 +132,10 @@ class SequentialViaEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[n
         return self._observe(), {"blocked": scenario.blocked, "n_obstacles": len(scenario.obstacles)}
 
     @property
-    def scenario(self) -> Scenario | None:
-        """This episode's task (start, goal, obstacles); None before the first reset."""
-        return self._scenario
-
-    @property
     def commanded_q(self) -> NDArray[np.float64]:
         """Where the next segment starts: the joint position (rad) the last one was planned to end at (a copy)."""
         self._require_scenario()
         return self._q.copy()
-
-    @property
-    def world(self) -> SimWorld:
-        """The PyBullet side of this env (its simulator is made on first use)."""
-        return self._world
-
-    def _require_scenario(self) -> Scenario:
-        if self._scenario is None:
-            raise RuntimeError("call reset() before step(): there is no episode yet")
-        return self._scenario
 
     def _observe(self) -> NDArray[np.float32]:
         scenario = self._require_scenario()
@@ -262,7 +247,8 @@ class SequentialViaEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[n
         self._q, self._qd = end, segment.velocity(segment.duration)
         self._measured = (np.array(log.q[-1]), np.array(log.qd[-1]))
         self._segments += 1
-        reached = bool(final and float(np.linalg.norm(self._measured[0] - goal)) <= self.goal_tolerance)
+        error = self.task.goal_error(self._require_scenario(), self._measured[0])
+        reached = bool(final and self.task.reaches_goal(error))
         success = reached and not outcome.collided
         w = self.weights
         terms.update(
@@ -280,7 +266,7 @@ class SequentialViaEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[n
             penetration=outcome.penetration,
             duration=outcome.duration,
             tracking_rms=outcome.tracking_rms,
-            final_error=float(np.linalg.norm(self._measured[0] - goal)),
+            final_error=error,
             via_error=float(np.abs(end - via).max()),
             joint_limit_violation=outcome.limit_violation,
             acceleration_cost=outcome.acceleration_cost,
@@ -318,8 +304,3 @@ class SequentialViaEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[n
             return None
         goal = None if self._scenario is None else self._scenario.goal
         return self._world.render(*self.render_size, path=self._last_path, goal=goal)
-
-    def close(self) -> None:
-        world = getattr(self, "_world", None)
-        if world is not None:
-            world.close()

@@ -29,6 +29,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._task import Scenario
 from ._world import SimWorld, WorldState
 
 __all__ = ["EpisodeStateMixin", "SavedState", "action_batch"]
@@ -45,11 +46,14 @@ class SavedState:
 
 
 class EpisodeStateMixin:
-    """``save_state`` / ``restore_state`` / ``remove_state`` for an env whose episode is :attr:`EPISODE_FIELDS`."""
+    """What every env shares about its episode: ``scenario``, ``world``, ``close``, and
+    ``save_state`` / ``restore_state`` / ``remove_state`` / ``evaluate_actions`` for an env whose
+    episode is :attr:`EPISODE_FIELDS`."""
 
     #: The attributes that hold the current episode (set by ``reset`` and ``step``).
     EPISODE_FIELDS: ClassVar[tuple[str, ...]] = ()
     _world: SimWorld
+    _scenario: Scenario | None
 
     if TYPE_CHECKING:  # what the env classes this is mixed into provide
         executor: Any
@@ -59,6 +63,28 @@ class EpisodeStateMixin:
 
         def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]: ...
 
+    # ------------------------------------------------- what every env shows
+    @property
+    def scenario(self) -> Scenario | None:
+        """This episode (start, goal, obstacles and what its task keeps in ``extra``); None before the first reset."""
+        return self._scenario
+
+    @property
+    def world(self) -> SimWorld:
+        """The PyBullet side of this env (its simulator is made on first use)."""
+        return self._world
+
+    def _require_scenario(self) -> Scenario:
+        if self._scenario is None:
+            raise RuntimeError("call reset() before step(): there is no episode yet")
+        return self._scenario
+
+    def close(self) -> None:
+        world = getattr(self, "_world", None)  # a constructor that failed early made none
+        if world is not None:
+            world.close()
+
+    # ----------------------------------------------------------- saved states
     def _saved_states(self) -> dict[int, SavedState]:
         # made on first use: the envs' constructors need not know about saved states
         saved: dict[int, SavedState] | None = self.__dict__.get("_saved")

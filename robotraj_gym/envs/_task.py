@@ -84,8 +84,9 @@ class Task(ABC):
         """How far ``q`` is from the goal: the joint-space distance (rad) unless the task says otherwise."""
         return float(np.linalg.norm(np.asarray(q) - scenario.goal))
 
-    def goal_reached(self, scenario: Scenario, q: NDArray[np.float64]) -> bool:
-        return self.goal_error(scenario, q) <= self.goal_tolerance
+    def reaches_goal(self, error: float) -> bool:
+        """Whether a :meth:`goal_error` of ``error`` counts as the goal reached (within ``goal_tolerance``)."""
+        return error <= self.goal_tolerance
 
     @staticmethod
     def reward_terms(

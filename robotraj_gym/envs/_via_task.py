@@ -121,11 +121,6 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
         self.max_obstacles = task.max_obstacles
         self.observation_space = task.observation_space
 
-    @property
-    def world(self) -> SimWorld:
-        """The PyBullet side of this env (its simulator is made on first use)."""
-        return self._world
-
     # ------------------------------------------------------------ the parts
     def _new_scenario(self, options: dict[str, Any]) -> Scenario:
         """This episode's scenario, drawn from ``np_random`` (``options`` from :meth:`reset`), with its witness."""
@@ -201,17 +196,7 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
         """``(trajectory or None, message, vias, stretch, minimum_duration)`` for a checked action."""
         return self.actions.plan(action, start, goal)
 
-    @property
-    def scenario(self) -> Scenario | None:
-        """This episode's task (start, goal, obstacles, witness); None before the first reset."""
-        return self._scenario
-
     # ------------------------------------------------------------------ step
-    def _require_scenario(self) -> Scenario:
-        if self._scenario is None:
-            raise RuntimeError("call reset() before step(): there is no episode yet")
-        return self._scenario
-
     def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         scenario = self._require_scenario()
         info, planned = self._attempt(check_action(action, self.action_space), scenario)
@@ -301,7 +286,7 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
     def _outcome_info(self, outcome: Outcome, trajectory: Trajectory, vias: np.ndarray) -> dict[str, Any]:
         error = self._goal_error(outcome.final_q)
         return {
-            "success": bool(not outcome.collided and self.task.goal_reached(self._require_scenario(), outcome.final_q)),
+            "success": bool(not outcome.collided and self.task.reaches_goal(error)),
             "collision": outcome.collided,
             "contact": outcome.first_contact or "",
             "min_clearance": outcome.min_clearance,
@@ -368,8 +353,3 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
         sim = self._world.sim
         q = self._scenario.start if self._last_path is None else self._last_path[-1]
         sim.reset(q)
-
-    def close(self) -> None:
-        world = getattr(self, "_world", None)
-        if world is not None:
-            world.close()

@@ -167,16 +167,6 @@ class LSPBTuningEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.f
         self.executor = PhysicsExecutor(self._world) if self.physics else self.ideal_executor
         self._scenario: Scenario | None = None
 
-    @property
-    def scenario(self) -> Scenario | None:
-        """This episode's move (``extra["points"]``: start, vias, goal); None before the first reset."""
-        return self._scenario
-
-    @property
-    def world(self) -> SimWorld:
-        """The PyBullet side of this env."""
-        return self._world
-
     # ----------------------------------------------------------------- reset
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -191,11 +181,6 @@ class LSPBTuningEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.f
     @property
     def _nominal(self) -> NDArray[np.float64]:
         return self._require_scenario().extra["nominal"]
-
-    def _require_scenario(self) -> Scenario:
-        if self._scenario is None:
-            raise RuntimeError("call reset() before step(): there is no episode yet")
-        return self._scenario
 
     @property
     def minimum_duration(self) -> float:
@@ -303,11 +288,6 @@ class LSPBTuningEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.f
         if self.render_mode == "human":
             return None
         return self._world.render(*self.render_size)
-
-    def close(self) -> None:
-        world = getattr(self, "_world", None)
-        if world is not None:
-            world.close()
 
 
 def _planar_model():
