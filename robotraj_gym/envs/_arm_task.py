@@ -317,30 +317,23 @@ class ArmTask(Task):
         passed = np.zeros(count, dtype=bool)
         if q is None:
             return _obstacle(bool(is_box[0]), center[0], float(size[0])), False
+        # spheres and axis-aligned cubes: a size in every column, identity rotations
+        candidates = Obstacles(is_box, center, np.repeat(size[:, None], 3, axis=1), np.tile(np.eye(3), (count, 1, 1)))
         if blocker:
             # a box holds the ball of its half size: the inner capsule reaches that deep into either
             inside = np.linalg.norm(center - point, axis=1) - size - model.inner_radius[k] <= -_DECISION_MARGIN
             todo = np.flatnonzero(inside)
             if todo.size:  # only these can pass: the outer capsules at both ends are checked for them alone
                 end_a, end_b = model.ends(q[[0, -1]])
-                shapes = Obstacles(
-                    is_box[todo],
-                    center[todo],
-                    np.repeat(size[todo, None], 3, axis=1),
-                    np.tile(np.eye(3), (todo.size, 1, 1)),
-                )
-                ends = model.clearance_bound_ends(end_a, end_b, shapes, 0.0)  # (2, K, C)
+                ends = model.clearance_bound_ends(end_a, end_b, candidates.subset(todo), 0.0)  # (2, K, C)
                 passed[todo] = ends.min(axis=(0, 1)) > 0.0
         if not sweep and not blocker:
             sweep.append(self._sweep(q))
         for lo in range(0, 0 if blocker else count, _CHUNK):  # in chunks, up to the first that passes
             part = slice(lo, lo + _CHUNK)
-            n = len(size[part])
-            shapes = Obstacles(
-                is_box[part], center[part], np.repeat(size[part, None], 3, axis=1), np.tile(np.eye(3), (n, 1, 1))
-            )
             oa, ob, travel = sweep[0]
-            values = model.clearance_bound_ends(oa, ob, shapes, _DECISION_MARGIN + float(travel.max(initial=0.0)))
+            chunk = candidates.subset(np.arange(count)[part])
+            values = model.clearance_bound_ends(oa, ob, chunk, _DECISION_MARGIN + float(travel.max(initial=0.0)))
             bound = (values[:-1] + values[1:] - travel[:, :, None]) / 2.0
             low = np.minimum(values.min(axis=(0, 1)), bound.min(axis=(0, 1), initial=np.inf))
             passed[part] = low >= _DECISION_MARGIN
@@ -411,7 +404,6 @@ class ArmTask(Task):
         # a clean decision: every obstacle penetrated or cleared by the margin, and nothing else touched
         clean = bool(np.all((clear <= -_DECISION_MARGIN) | (clear >= _DECISION_MARGIN)))
         scenario.extra["decided"] = clean and outcome.collided == scenario.blocked
-        scenario.extra["rough"] = False
         return scenario
 
     def _goal_configuration(self, start, goal) -> np.ndarray:

@@ -131,24 +131,19 @@ def polynomial_durations(points: np.ndarray, v_max: np.ndarray, acc: np.ndarray,
     return np.maximum(needed.max(axis=1), _MIN_SEGMENT)
 
 
-def plan_through(points: np.ndarray, planner: str, *, v_max, acc, duration_scale: float = 1.0):
-    """Plan start -> vias -> goal with ``planner``, at rest at both ends.
+def plan_through(points: np.ndarray, planner: str, *, v_max, acc):
+    """Plan start -> vias -> goal with ``planner`` at its nominal timing, at rest at both ends.
 
     The nominal timing is the planner's own for the speed ``v_max`` and
     acceleration ``acc`` (per joint): ``lspb_via(v_max=...)`` for LSPB, or
-    :func:`polynomial_durations` for cubic and quintic segments. A
-    ``duration_scale`` other than 1 stretches or squeezes every segment;
-    squeezed LSPB segments may no longer hold their blends, which raises
-    :class:`~robotraj_gym.planning.InfeasibleTrajectoryError`.
+    :func:`polynomial_durations` for cubic and quintic segments
+    (:func:`plan_timed` plans them).
     """
     if planner == "lspb_via":
-        nominal = lspb_via(points, v_max=v_max, acc=acc)
-        if duration_scale == 1.0:
-            return nominal
-        return lspb_via(points, durations=np.asarray(nominal.durations) * duration_scale, acc=acc)
-    durations = polynomial_durations(points, np.asarray(v_max), np.asarray(acc), planner) * duration_scale
-    times = np.concatenate([[0.0], np.cumsum(durations)])
-    return (cubic_via if planner == "cubic_via" else quintic_via)(points, times)
+        return lspb_via(points, v_max=v_max, acc=acc)
+    return plan_timed(
+        points, planner, polynomial_durations(points, np.asarray(v_max), np.asarray(acc), planner), acc=acc
+    )
 
 
 def _lspb_fits(q: np.ndarray, t_d: np.ndarray, acc: np.ndarray, v_limit: np.ndarray) -> np.ndarray:

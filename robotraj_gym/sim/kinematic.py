@@ -154,15 +154,25 @@ def pose_contacts(sim, q) -> list[tuple[str, str]]:
     :class:`~robotraj_gym.sim.Contact`. The arm is left at ``q``, at rest.
     """
     sim.reset(q)
+    return [(kind, sim.arm.link_names.get(link, str(link))) for kind, _, link, _, _ in _touching(sim)]
+
+
+def _touching(sim) -> list[tuple[str, int, int, int, float]]:
+    """``(kind, other body, link, other link, depth)`` of every point in contact with the arm as posed now.
+
+    Collision detection runs first (no physics step); points farther apart
+    than 0 m (Bullet's speculative margin) are not contacts. ``link`` is the
+    arm's link of the point, ``depth`` >= 0 (m).
+    """
     cid, body = sim.client._client, sim.body
     pybullet.performCollisionDetection(cid)
     found = []
     for p in pybullet.getContactPoints(body, -1, -2, -2, cid):
         if p[8] > 0.0:
             continue
-        other, link = (p[2], p[3]) if p[1] == body else (p[1], p[4])
+        other, link, other_link = (p[2], p[3], p[4]) if p[1] == body else (p[1], p[4], p[3])
         kind = "self" if other == body else ("ground" if other == sim.plane else "obstacle")
-        found.append((kind, sim.arm.link_names.get(link, str(link))))
+        found.append((kind, other, link, other_link, -p[8]))
     return found
 
 
@@ -194,16 +204,12 @@ def probe_pose(sim, q, obstacles=(), radius: float = 0.0):
     pybullet.resetJointStatesMultiDof(
         body, arm.joints, [[float(v)] for v in q], [[0.0]] * len(arm.joints), physicsClientId=cid
     )
-    pybullet.performCollisionDetection(cid)
-    contacts = []
-    for p in pybullet.getContactPoints(body, -1, -2, -2, cid):
-        if p[8] > 0.0:
-            continue
-        other, link, other_link = (p[2], p[3], p[4]) if p[1] == body else (p[1], p[4], p[3])
-        kind = "self" if other == body else ("ground" if other == sim.plane else "obstacle")
-        if kind == "self" and link > other_link:
-            link, other_link = other_link, link
-        contacts.append((kind, other, link, other_link, -p[8]))
+    contacts = [
+        (kind, other, min(link, other_link), max(link, other_link), depth)
+        if kind == "self"
+        else (kind, other, link, other_link, depth)
+        for kind, other, link, other_link, depth in _touching(sim)
+    ]
     distances = []
     for ob in obstacles:
         points = pybullet.getClosestPoints(body, ob, radius, physicsClientId=cid)
