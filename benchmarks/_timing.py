@@ -2,7 +2,10 @@
 
 The machine is shared and noisy, so every contender is timed in interleaved
 rounds (ours, peer, ours, peer, ...) and the table reports medians and the
-ratio of medians; a burst of load then hits both sides instead of one.
+ratio of medians; a burst of load then hits both sides instead of one. The
+clock is the process's CPU time (all its threads), not the wall clock: time
+spent descheduled while other jobs run is nobody's work, and on a loaded
+machine it dominated the wall-clock figures.
 """
 
 from __future__ import annotations
@@ -36,10 +39,10 @@ def per_call(fn: Callable[[], object], number: int) -> float:
     enabled = gc.isenabled()
     gc.disable()
     try:
-        start = time.perf_counter()
+        start = time.process_time()
         for _ in range(number):
             fn()
-        return (time.perf_counter() - start) / number
+        return (time.process_time() - start) / number
     finally:
         if enabled:
             gc.enable()

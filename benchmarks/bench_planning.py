@@ -3,6 +3,12 @@
 Each case plans one move for 7 joints and samples it at the 5 ms servo period,
 the same work on both sides (outputs are checked to agree before timing; the
 via-point cases, whose peers blend differently, check what the schemes share).
+
+Every row says its case. "general" is the chapter's general form: every joint
+blends (or has its pieces) for its own time, as in Example 7.1, so each joint
+is evaluated on its own breakpoints. "equal blends" is the special case where
+every joint blends for the same time (3 pieces shared by all joints), e.g.
+rtb's default cruise velocity 1.5 D / tf; those rows come last.
 Run:  python benchmarks/bench_planning.py
 """
 
@@ -36,7 +42,7 @@ def grid(tf: float) -> np.ndarray:
 
 
 def lspb_vs_rtb(tf: float):
-    # rtb's trapezoidal picks the cruise velocity 1.5 * (qf - q0) / tf when none is given.
+    """Equal blends: rtb's default cruise velocity 1.5 |D| / tf gives every joint tb = tf / 3."""
     speed = 1.5 * np.abs(QF - Q0) / tf
 
     def ours():
@@ -46,19 +52,74 @@ def lspb_vs_rtb(tf: float):
         return rtb.mtraj(rtb.trapezoidal, Q0, QF, np.linspace(0.0, tf, round(tf / DT) + 1))
 
     assert np.allclose(ours().q, peer().q, atol=1e-9)
-    return compare(f"LSPB 7 joints, {tf:g} s ({len(grid(tf))} samples)", ours, "rtb mtraj(trapezoidal)", peer, 40)
+    return compare(
+        f"equal blends: LSPB tf+v_max 7 joints, {tf:g} s ({len(grid(tf))} samples)",
+        ours,
+        "rtb mtraj(trapezoidal)",
+        peer,
+        40,
+    )
 
 
-def quintic_vs_rtb(tf: float):
+def lspb_tf_acc_vs_rtb(tf: float):
+    """General: eq. 7.6 with tf and one acc for all joints (Example 7.1), so every joint blends for its own time.
+
+    rtb's trapezoidal takes a cruise velocity, not an acceleration: it gets
+    each joint's cruise velocity acc * tb, which is the same move.
+    """
+    plan = lspb(Q0, QF, tf=tf, acc=A_MAX)
+    cruise = np.abs(plan.v_max)
+    assert len(np.unique(plan.tb)) == N_JOINTS
+    times = grid(tf)
+
     def ours():
-        return quintic(Q0, QF, tf).sample(DT)
+        return lspb(Q0, QF, tf=tf, acc=A_MAX).sample(DT)
 
     def peer():
-        return rtb.jtraj(Q0, QF, np.linspace(0.0, tf, round(tf / DT) + 1))
+        speeds = iter(cruise)  # mtraj plans joint by joint, in order
+        return rtb.mtraj(lambda q0, qf, t: rtb.trapezoidal(q0, qf, t, V=next(speeds)), Q0, QF, times)
+
+    a, b = ours(), peer()
+    assert np.allclose(a.q, b.q, atol=1e-9) and np.allclose(a.qd, b.qd, atol=1e-9)
+    return compare(
+        f"general: LSPB tf+acc 7 joints, 7 blend times, {tf:g} s ({len(times)} samples)",
+        ours,
+        "rtb mtraj(trapezoidal), same move",
+        peer,
+        40,
+    )
+
+
+# Three different 7-joint quintic moves: (q0, qf, tf, qd0, qd1).
+QUINTIC_MOVES = (
+    (Q0, QF, 1.5, None, None),
+    (np.linspace(0.3, -1.2, N_JOINTS), np.cos(np.arange(N_JOINTS)), 2.0, np.linspace(-0.2, 0.2, N_JOINTS), None),
+    (np.sin(np.arange(N_JOINTS)), -0.5 * np.sin(np.arange(N_JOINTS)), 10.0, None, np.full(N_JOINTS, 0.05)),
+)
+
+
+def quintic_vs_rtb(index: int):
+    """General (a quintic has one piece for all joints): three different moves, rest or moving at the ends."""
+    q0, qf, tf, v0, vf = QUINTIC_MOVES[index]
+    v0_, vf_ = (np.zeros(N_JOINTS) if v is None else v for v in (v0, vf))
+    times = grid(tf)
+
+    def ours():
+        return quintic(q0, qf, tf, v0=v0_, vf=vf_).sample(DT)
+
+    def peer():
+        return rtb.jtraj(q0, qf, times, qd0=v0_, qd1=vf_)
 
     a, b = ours(), peer()
     assert np.allclose(a.q, b.q, atol=1e-9) and np.allclose(a.qdd, b.qdd, atol=1e-7)
-    return compare(f"quintic 7 joints, {tf:g} s ({len(grid(tf))} samples)", ours, "rtb jtraj", peer, 1.5)
+    ends = "rest to rest" if v0 is None and vf is None else "moving at an end"
+    return compare(
+        f"general: quintic 7 joints, move {index + 1} ({ends}), {tf:g} s ({len(times)} samples)",
+        ours,
+        "rtb jtraj",
+        peer,
+        1.5,
+    )
 
 
 def ruckig_sampled(q0, qf, v_max, a_max):
@@ -96,11 +157,13 @@ def lspb_vs_ruckig(tf: float):
     s = ours()
     assert abs(s.t[-1] - duration) < 1e-6
     assert np.allclose(s.q[100], states[100][0], atol=1e-6)  # the same profile, not just the duration
-    return compare(f"min-time LSPB 7 joints, same move, {duration:.3g} s", ours, "Ruckig calculate + at_time", peer, 2)
+    return compare(
+        f"equal blends: min-time LSPB 7 joints, {duration:.3g} s", ours, "Ruckig calculate + at_time", peer, 2
+    )
 
 
 def lspb_vs_ruckig_distinct_blends(scale: float):
-    """A move where every joint blends for its own time: 15 pieces instead of 3."""
+    """General: a move where every joint blends for its own time (7 blend times)."""
     q0, qf = Q0 * scale, QF * scale
 
     def ours():
@@ -112,7 +175,7 @@ def lspb_vs_ruckig_distinct_blends(scale: float):
     duration, _ = peer()
     assert abs(ours().t[-1] - duration) < 1e-6
     return compare(
-        f"min-time LSPB 7 joints, 7 blend times, {duration:.3g} s", ours, "Ruckig calculate + at_time", peer, 1.5
+        f"general: min-time LSPB 7 joints, 7 blend times, {duration:.3g} s", ours, "Ruckig calculate + at_time", peer, 2
     )
 
 
@@ -152,7 +215,11 @@ def via_vs_rtb(scale: float):
     inside = (b.t > plan.via_times[2] + tacc) & (b.t < plan.via_times[3] - tacc)  # interior segment 2
     assert np.allclose(b.qd[inside], plan.v[2], atol=1e-9)
     return compare(
-        f"LSPB via 5 points x 7 joints, {plan.duration:g} s ({len(a.t)} samples)", ours, "rtb mstraj", peer, 50
+        f"general: LSPB via 5 points x 7 joints, every joint its own blends, {plan.duration:g} s ({len(a.t)} samples)",
+        ours,
+        "rtb mstraj",
+        peer,
+        40,
     )
 
 
@@ -205,7 +272,8 @@ def via_vs_ruckig(scale: float):
     assert 0.5 < duration / plan.duration < 2.0  # a comparable move
     a = ours()
     return compare(
-        f"LSPB via 5 points x 7 joints, v_max/acc, {plan.duration:.3g} s ({len(a.t)} samples; Ruckig {duration:.3g} s, "
+        f"general: LSPB via 5 points x 7 joints, v_max/acc, {plan.duration:.3g} s ({len(a.t)} samples; "
+        f"Ruckig {duration:.3g} s, "
         f"{len(samples)})",
         ours,
         "Ruckig calculate + at_time per segment",
@@ -216,18 +284,23 @@ def via_vs_ruckig(scale: float):
 
 def main() -> int:
     rows = [
-        lspb_vs_rtb(1.5),
-        quintic_vs_rtb(1.5),
-        lspb_vs_ruckig(1.5),
-        lspb_vs_rtb(10.0),
-        quintic_vs_rtb(10.0),
-        lspb_vs_ruckig(10.0),
+        # the chapter's general case: every joint its own blend (or piece) times
+        lspb_tf_acc_vs_rtb(1.5),
+        lspb_tf_acc_vs_rtb(10.0),
+        quintic_vs_rtb(0),
+        quintic_vs_rtb(1),
+        quintic_vs_rtb(2),
         lspb_vs_ruckig_distinct_blends(1.0),
         lspb_vs_ruckig_distinct_blends(6.0),
         via_vs_rtb(1.0),
-        via_vs_ruckig(1.0),
         via_vs_rtb(4.0),
+        via_vs_ruckig(1.0),
         via_vs_ruckig(4.0),
+        # the special case: every joint blends for the same time
+        lspb_vs_rtb(1.5),
+        lspb_vs_rtb(10.0),
+        lspb_vs_ruckig(1.5),
+        lspb_vs_ruckig(10.0),
     ]
     print(markdown_table(rows))
     return 0 if all(r.ok for r in rows) else 1

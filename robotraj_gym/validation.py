@@ -30,6 +30,7 @@ import numbers
 import numpy as np
 
 __all__ = [
+    "ArgumentTypeError",
     "InvalidArgumentError",
     "choice",
     "count_range",
@@ -75,6 +76,16 @@ class InvalidArgumentError(ValueError):
         self.nearest_feasible = nearest_feasible
 
 
+class ArgumentTypeError(InvalidArgumentError, TypeError):
+    """An argument of the wrong kind: None, a bool or a string where a number
+    (or an array of numbers) is expected.
+
+    Both a :class:`TypeError` (what Python raises for the wrong type) and an
+    :class:`InvalidArgumentError` (so code that catches ``ValueError`` or
+    the argument errors keeps working), with the same attributes.
+    """
+
+
 def format_pair(asked: float, bound: float) -> tuple[str, str]:
     """Format two numbers with the fewest digits (>= 4) that tell them apart.
 
@@ -90,9 +101,20 @@ def format_pair(asked: float, bound: float) -> tuple[str, str]:
 
 # ------------------------------------------------------------------ messages
 def _fail(
-    name: str, rule: str, got: str, *, verb="be", what=None, hint=None, asked=None, bound=None, nearest=None, shown=None
+    name: str,
+    rule: str,
+    got: str,
+    *,
+    verb="be",
+    what=None,
+    hint=None,
+    asked=None,
+    bound=None,
+    nearest=None,
+    shown=None,
+    kind=InvalidArgumentError,
 ):
-    """The one message style; returns the exception for the caller to raise."""
+    """The one message style; returns the exception (``kind``) for the caller to raise."""
     subject = f"{name} is {what} and must {verb}" if what else f"{name} must {verb}"
     message = f"{subject} {rule}, got {got}"
     if isinstance(nearest, str):
@@ -101,7 +123,7 @@ def _fail(
         message += f"; the nearest feasible value is {nearest if shown is None else shown}"
     if hint:
         message += f" ({hint})"
-    return InvalidArgumentError(message, argument=name, asked=asked, bound=bound, nearest_feasible=nearest)
+    return kind(message, argument=name, asked=asked, bound=bound, nearest_feasible=nearest)
 
 
 def _shape_error(name: str, rule: str, shape, **kw):
@@ -121,14 +143,19 @@ def _is_text_or_bool(value) -> bool:
     return isinstance(value, (str, bytes, bool, np.bool_))
 
 
+def _not_a_number(name: str, value, *, rule="a number", what=None, hint=None):
+    """The error for None, a bool, a string or another non-number: a TypeError."""
+    return _fail(name, rule, repr(value), what=what, hint=hint, asked=value, kind=ArgumentTypeError)
+
+
 # ------------------------------------------------------------------- scalars
 def _to_float(name: str, value, *, what=None, hint=None) -> float:
     if _is_text_or_bool(value):
-        raise _fail(name, "a number", repr(value), what=what, hint=hint, asked=value)
+        raise _not_a_number(name, value, what=what, hint=hint)
     try:
         return float(value)
     except (TypeError, ValueError):
-        raise _fail(name, "a number", repr(value), what=what, hint=hint, asked=value) from None
+        raise _not_a_number(name, value, what=what, hint=hint) from None
 
 
 def number(name: str, value, *, what=None, hint=None) -> float:
@@ -179,7 +206,12 @@ def integer(name: str, value, *, low=None, high=None, what=None, hint=None) -> i
         k = int(value)
     else:
         rule = "an integer" + ("" if low is None and high is None else f" {_int_bounds(low, high)}")
-        raise _fail(name, rule, repr(value), what=what, hint=hint, asked=value)
+        kind = (
+            InvalidArgumentError
+            if isinstance(value, (numbers.Real, np.ndarray)) and not _is_text_or_bool(value)
+            else ArgumentTypeError
+        )
+        raise _fail(name, rule, repr(value), what=what, hint=hint, asked=value, kind=kind)
     if (low is not None and k < low) or (high is not None and k > high):
         bound = low if low is not None and k < low else high
         raise _fail(
@@ -242,11 +274,41 @@ def _whole(v) -> bool:
 
 
 # -------------------------------------------------------------------- arrays
+# dtype kinds that hold numbers: float, signed and unsigned integers
+_NUMERIC_KINDS = frozenset("fiu")
+_FLOAT = np.dtype(float)
+
+
 def _floats(name: str, value, *, what=None, hint=None) -> np.ndarray:
-    try:
+    """``value`` as a float array; None, bools and strings (alone or inside) are a TypeError.
+
+    ``np.asarray(x, dtype=float)`` alone would turn None into NaN, True into
+    1.0 and "1.5" into 1.5, so the dtype numpy infers is looked at first.
+    """
+    if isinstance(value, np.ndarray):
+        arr = value
+    elif type(value) is float or (isinstance(value, numbers.Real) and not _is_text_or_bool(value)):
         return np.asarray(value, dtype=float)
+    elif value is None or _is_text_or_bool(value):
+        raise _not_a_number(name, value, rule="numeric", what=what, hint=hint)
+    else:
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError) as exc:  # ragged nesting
+            raise _fail(name, "numeric", repr(value), what=what, hint=hint, asked=value) from exc
+    if arr.dtype.kind not in _NUMERIC_KINDS and not _numbers_only(arr):
+        raise _not_a_number(name, value, rule="numeric", what=what, hint=hint)
+    try:
+        return np.asarray(arr, dtype=float)
     except (TypeError, ValueError) as exc:
         raise _fail(name, "numeric", repr(value), what=what, hint=hint, asked=value) from exc
+
+
+def _numbers_only(arr: np.ndarray) -> bool:
+    """An object array of real numbers (Fractions, Decimals), none of them a bool."""
+    return arr.dtype.kind == "O" and all(
+        isinstance(x, numbers.Real) and not _is_text_or_bool(x) for x in arr.reshape(-1).tolist()
+    )
 
 
 def finite(name: str, value, *, what=None, hint=None) -> np.ndarray:
@@ -286,12 +348,42 @@ def joint_vector(name: str, value) -> np.ndarray:
 
 def endpoints(q0, qf) -> tuple[np.ndarray, np.ndarray]:
     """Start ``q0`` and goal ``qf`` of a move: finite joint vectors of the same length."""
+    if (
+        type(q0) is np.ndarray
+        and type(qf) is np.ndarray
+        and q0.dtype == _FLOAT
+        and qf.dtype == _FLOAT
+        and q0.ndim == 1
+        and q0.shape == qf.shape
+        and q0.size
+        # the common case in two dot products: a finite sum of squares puts every entry
+        # below sqrt(max float) = 1.3e154, so each is finite and so is every qf - q0
+        and math.isfinite(np.vdot(q0, q0) + np.vdot(qf, qf))  # vdot: no overflow warning
+    ):
+        return q0, qf
     q0 = joint_vector("q0", q0)
     qf = joint_vector("qf", qf)
     if q0.shape != qf.shape:
         sizes = (q0.shape[0], qf.shape[0])
         raise _fail("q0 and qf", "the same number of joints", f"{sizes[0]} and {sizes[1]}", verb="have", asked=sizes)
+    # each is finite, but is the distance? (|q0| + |qf| bounds it, without numpy's overflow warning)
+    if not math.isfinite(float(np.maximum.reduce(np.abs(q0))) + float(np.maximum.reduce(np.abs(qf)))):
+        _require_finite_rise(q0, qf)
     return q0, qf
+
+
+def _require_finite_rise(q0: np.ndarray, qf: np.ndarray) -> None:
+    with np.errstate(over="ignore"):
+        rise = qf - q0
+    bad = ~np.isfinite(rise)
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise _fail(
+            "qf - q0",
+            "finite (a distance double precision can hold)",
+            f"qf[{j}] - q0[{j}] = {float(qf[j])!r} - {float(q0[j])!r} = {float(rise[j])!r}",
+            asked=float(rise[j]),
+        )
 
 
 def per_joint(name: str, value, n_joints: int) -> np.ndarray:
@@ -310,12 +402,12 @@ def positive_per_joint(name: str, value, n_joints: int, *, what="a magnitude") -
         if not 0.0 < value < math.inf:
             raise _fail(name, "finite and > 0", repr(value), what=what, asked=value, bound=0.0)
         return np.full(n_joints, float(value))
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        arr = None
-    if arr is None or arr.shape != (n_joints,):
-        arr = per_joint(name, value, n_joints)
+    if type(value) is np.ndarray and value.dtype == _FLOAT and value.shape == (n_joints,):
+        arr = value  # already the float vector asked for: spare _floats its type checks
+    else:
+        arr = _floats(name, value, what=what)
+    if arr.shape != (n_joints,):
+        arr = per_joint(name, arr, n_joints)
     # min() is NaN when any entry is (and NaN > 0 is False); max() catches inf
     if not (np.minimum.reduce(arr) > 0.0 and np.maximum.reduce(arr) < math.inf):
         positive_array(name, arr, what=what)  # raises, naming the entry
@@ -329,6 +421,13 @@ def scalar_or_per_joint(name: str, value, n_joints: int):
         if not math.isfinite(value):
             raise _fail(name, "finite", repr(value), asked=value)
         return float(value)
+    if (
+        type(value) is np.ndarray
+        and value.dtype == _FLOAT
+        and value.shape == (n_joints,)
+        and math.isfinite(np.add.reduce(value))  # a finite sum: every entry finite
+    ):
+        return value
     arr = finite(name, value)
     if arr.ndim == 0:
         return float(arr)

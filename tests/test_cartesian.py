@@ -109,8 +109,11 @@ def test_the_three_angles_and_xyz_each_follow_the_chapters_lspb(iiwa, iiwa_move)
     start = Rotation.from_matrix(T0[:3, :3]).as_euler("xyz")
     goal = Rotation.from_matrix(T1[:3, :3]).as_euler("xyz")
     goal = start + (goal - start + math.pi) % (2 * math.pi) - math.pi  # each angle the short way
-    expected = lspb(start, goal, tf=1.0, acc=4.0).position(plan.cartesian.t)
-    np.testing.assert_allclose(plan.cartesian.rpy, expected, atol=1e-12)
+    turn = np.abs(goal - start)
+    # the angle that turns most gets acc; the others their share, so all three blend together
+    expected = lspb(start, goal, tf=1.0, acc=4.0 * turn / turn.max())
+    np.testing.assert_allclose(plan.cartesian.rpy, expected.position(plan.cartesian.t), atol=1e-12)
+    np.testing.assert_allclose(expected.tb, expected.tb[0], rtol=1e-12)
     assert plan.axes == ("x", "y", "z", "roll", "pitch", "yaw")
 
 
@@ -277,3 +280,88 @@ def test_cartesian_figures_draw_headless(name, tmp_path):
 
     path = save_figure(name, tmp_path / f"{name}.png", dpi=50)
     assert path.stat().st_size > 10_000
+
+
+# ------------------------------------------- joint limits, not the workspace
+DOWN = Rotation.from_euler("x", math.pi)  # the tool pointing down
+
+
+def _iiwa_line(y):
+    from robotraj_gym.robots import pose
+
+    return pose([0.35, y, 0.75], DOWN), pose([-0.35, y, 0.75], DOWN)
+
+
+@pytest.mark.parametrize("y", [0.2, 0.1], ids=["y=0.2", "y=0.1 over the base axis"])
+def test_the_iiwa_line_with_the_tool_down_is_in_reach_end_to_end(iiwa, y):
+    """Once reported as leaving the workspace (y = 0.2: joint 6 at its limit while
+    the residual was 1e-5) or as an IKError on the goal (y = 0.1): every tick is reached."""
+    T0, T1 = _iiwa_line(y)
+    plan = cartesian_line(iiwa, T0, T1, tf=2.0, acc=1.0)
+    assert plan.feasible and plan.reached.all()
+    assert "workspace" not in plan.report.hazards and plan.report.workspace_exit is None
+    tool = iiwa.fk(plan.joints.q)
+    assert segment_distance(tool[:, :3, 3], T0[:3, 3], T1[:3, 3]).max() < 1e-5
+    lo, hi = iiwa.joint_limits.T
+    assert ((plan.joints.q >= lo - 1e-12) & (plan.joints.q <= hi + 1e-12)).all()
+    np.testing.assert_allclose(tool[-1], T1, atol=2e-5)
+
+
+def limited_2r():
+    """Unit links, the elbow kept between -150 and -10 deg: near the base (r < 2 cos 75 deg)
+    the pose is in reach (the annulus has no hole) but not within the elbow's limits."""
+    return Planar2R(1.0, 1.0, joint_limits=np.radians([[-180.0, 180.0], [-150.0, -10.0]]))
+
+
+def test_a_line_past_a_joint_limit_reports_the_limit_not_the_workspace():
+    plan = cartesian_line(limited_2r(), (0.8, 0.2), (-0.8, 0.2), tf=2.0, acc=5.0)
+    report = plan.report
+    assert report.hazards == ("joint_limit",) and report.workspace_exit is None
+    hit = report.joint_limit
+    assert hit.joint == 1 and hit.limit == pytest.approx(math.radians(-150.0)) and not hit.resolved
+    radius = np.linalg.norm(plan.cartesian.position, axis=1)
+    folded = 2.0 * math.cos(math.radians(75.0))  # the closest the limited elbow folds
+    assert radius[hit.index] < folded <= radius[hit.index - 1]
+    assert hit.n_unreached == int((radius < folded).sum()) == int((~plan.reached).sum())
+    assert not plan.feasible
+    with pytest.raises(InfeasibleTrajectoryError, match="joint limit") as info:
+        plan.require_feasible()
+    assert info.value.joint == 1
+    assert "joint 2 is pinned" in report.summary()
+
+
+def test_an_endpoint_outside_the_joint_limits_is_named():
+    arm = Planar2R(1.0, 1.0, joint_limits=np.radians([[-30.0, 100.0], [-170.0, 170.0]]))
+    with pytest.raises(WorkspaceError, match=r"^pose1 \(the goal\) \(-1.2, 0.6\)"):
+        cartesian_line(arm, (1.2, 0.6), (-1.2, 0.6), tf=3.0, acc=2.0, elbow="up")
+    with pytest.raises(WorkspaceError, match=r"^pose0 \(the start\)"):
+        cartesian_line(arm, (-1.2, 0.6), (1.2, 0.6), tf=3.0, acc=2.0)
+
+
+def test_a_goal_configuration_from_the_caller_is_used_as_it_is(iiwa, iiwa_move):
+    T0, T1 = iiwa_move
+    q_goal = iiwa.home + np.array([0.3, 0.2, -0.2, 0.3, 0.4, -0.3, 0.5])  # the fixture's goal configuration
+    np.testing.assert_array_equal(iiwa.ik_endpoint(T1, q_seed=q_goal), q_goal)  # it reaches T1: kept exactly
+    comparison = compare_joint_cartesian(iiwa, T0, T1, tf=1.0, acc=(1.0, 4.0), dt=0.02, q_goal=q_goal)
+    np.testing.assert_allclose(comparison.joint.trajectory.position([comparison.joint.duration])[0], q_goal, atol=1e-12)
+
+
+# ------------------------------------------------ rpy speed, angle by angle
+def test_rpy_with_tf_and_v_max_plans_unequal_angle_changes(iiwa, iiwa_move):
+    """One shared angular speed made this move infeasible for every v_max: the roll, pitch
+    and yaw changes differ by more than 2x. Each angle now cruises at its share."""
+    T0, T1 = iiwa_move
+    start = Rotation.from_matrix(T0[:3, :3]).as_euler("xyz")
+    goal = Rotation.from_matrix(T1[:3, :3]).as_euler("xyz")
+    turn = np.abs((goal - start + math.pi) % (2 * math.pi) - math.pi)
+    assert turn.max() > 2.0 * turn.min() > 0  # the case that was infeasible
+    omega = 1.5 * turn.max() / 2.0  # the largest turn cruises at 1.5x its mean speed
+    plan = cartesian_line(iiwa, T0, T1, tf=2.0, v_max=(0.12, omega), orientation="rpy", dt=0.02)
+    path = plan.path
+    np.testing.assert_allclose(path.tb[3:], path.tb[3], rtol=1e-12)  # the angles blend together
+    np.testing.assert_allclose(np.abs(path.v_max[3:]), omega * turn / turn.max(), rtol=1e-12)
+    rates = np.abs(plan.cartesian.rpy[1:] - plan.cartesian.rpy[:-1]) / 0.02
+    assert rates.max(axis=0).max() <= omega * (1 + 1e-9)
+    with pytest.raises(InfeasibleTrajectoryError, match="angular velocity") as info:
+        cartesian_line(iiwa, T0, T1, tf=2.0, v_max=(0.12, 0.4 * turn.max()), orientation="rpy", dt=0.02)
+    assert info.value.bound == pytest.approx(turn.max() / 2.0)  # the largest turn needs its mean speed

@@ -22,6 +22,7 @@ CASES = [
     ("RoboTraj/ViaPoint2R-v0", {"physics": False, "collision_check": "pybullet"}),
     ("RoboTraj/ViaPoint2R-v0", {"physics": False, "planner": "cubic_via", "via_frame": "absolute"}),
     ("RoboTraj/ViaPoint2R-v0", {"physics": False, "planner": "quintic_via", "n_vias": 1, "duration_action": True}),
+    ("RoboTraj/ViaPoint2R-v0", {"physics": False, "planner": "scurve", "duration_action": True}),
     ("RoboTraj/SequentialVia2R-v0", {}),
     ("RoboTraj/SequentialVia2R-v0", {"physics": False, "planner": "quintic_via", "duration_action": True}),
     ("RoboTraj/ViaPointArm-v0", {"physics": False}),
@@ -361,3 +362,23 @@ def test_rgb_array_frames():
         assert frame.dtype == np.uint8 and frame.shape == (240, 320, 3) and frame.std() > 5
         assert env.metadata["render_fps"] > 0
         env.close()
+
+
+@pytest.mark.parametrize("duration_action", [False, True])
+def test_scurve_planner_stops_on_the_via_points_with_bounded_jerk(duration_action):
+    """planner="scurve": rest-to-rest S-curves through the via points, jerk within acc / SCURVE_JERK_TIME."""
+    from robotraj_gym.envs._common import SCURVE_JERK_TIME
+
+    env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False, planner="scurve", duration_action=duration_action).unwrapped
+    env.reset(seed=4)
+    action = np.full(env.action_space.shape, 0.3)
+    planned = env.actions.plan(action, env.scenario.start, env.scenario.goal)
+    tr = planned.trajectory
+    assert tr is not None, planned.message
+    np.testing.assert_allclose(tr.position(tr.via_times[1:-1]), planned.vias, atol=1e-12)
+    np.testing.assert_allclose(tr.velocity(tr.via_times), 0.0, atol=1e-12)
+    t = np.linspace(0.0, tr.duration, 2001)
+    jerk_limit = np.asarray(env.actions.acc) / SCURVE_JERK_TIME
+    assert np.all(np.abs(tr.jerk(t)) <= jerk_limit * (1 + 1e-9))
+    _, _, _, _, info = env.step(action)
+    assert info["via_error"] == 0.0 and info["duration"] == pytest.approx(tr.duration, abs=0.005)

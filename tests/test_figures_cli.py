@@ -83,3 +83,35 @@ def test_help_of_every_subcommand_renders(capsys):
             main(args)
         assert exit_info.value.code == 0, args
     assert "evaluate" in capsys.readouterr().out
+
+
+def test_scurve_figure_draws_both_planners_on_the_same_move(tmp_path):
+    from robotraj_gym.apps.figures import SCURVE_MOVE as m
+    from robotraj_gym.planning import scurve
+    from robotraj_gym.plotting import acceleration_jumps
+
+    fig = figure("scurve")
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "position (rad)",
+        "velocity (rad/s)",
+        "acceleration (rad/s²)",
+        "jerk (rad/s³)",
+    ]
+    trapezoid = lspb(m["q0"], m["qf"], acc=m["acc"], v_max=m["v_max"])
+    s_curve = scurve(m["q0"], m["qf"], v_max=m["v_max"], acc=m["acc"], jerk=m["jerk"])
+    for order, ax in enumerate(fig.axes):
+        drawn = {line.get_label().split(" (")[0]: line for line in ax.get_lines() if " s)" in line.get_label()}
+        for name, traj in (("LSPB", trapezoid), ("S-curve", s_curve)):
+            t, y = drawn[name].get_xdata(), drawn[name].get_ydata()
+            assert t[-1] == pytest.approx(traj.duration)
+            np.testing.assert_allclose(y, traj.evaluate(t, order)[:, 0], atol=1e-9)
+    # the S-curve's jerk stays within its limit; LSPB's four acceleration jumps are marked as impulses
+    jerk_line = next(line for line in fig.axes[3].get_lines() if line.get_label().startswith("S-curve ("))
+    assert np.abs(jerk_line.get_ydata()).max() == pytest.approx(m["jerk"])
+    times, jumps = acceleration_jumps(trapezoid)
+    np.testing.assert_allclose(times, [0.0, trapezoid.tb[0], trapezoid.tf - trapezoid.tb[0], trapezoid.tf])
+    np.testing.assert_allclose(jumps, [m["acc"], -m["acc"], -m["acc"], m["acc"]])
+    assert sum(text.get_text().startswith(" Δa") for text in fig.axes[3].texts) == 4
+    assert acceleration_jumps(s_curve)[0].size == 0  # continuous acceleration: no impulse
+    assert main(["figure", "scurve", "--out", str(tmp_path / "s.png")]) == 0
+    assert Image.open(tmp_path / "s.png").size[0] > 300

@@ -182,3 +182,35 @@ def test_bad_input_is_a_value_error_naming_the_argument(kwargs, match):
     q0, qf = kwargs.pop("q0"), kwargs.pop("qf")
     with pytest.raises(ValueError, match=match):
         lspb(q0, qf, **kwargs)
+
+
+# ------------------------------------------------------------ extreme values
+def test_acceleration_near_the_float_maximum_gives_finite_correct_blends():
+    # acc tb was acc * (1 + sqrt(...)) first: 2e308 overflowed and tb came out 0, a jump at tf
+    traj = lspb(0.0, 1e300, tf=1.0, acc=1e308)
+    expected_tb = 2.0 * 1e-8 / (1.0 + math.sqrt(1.0 - 4e-8))  # (D/a) / (tf (1 + sqrt(1 - 4 D / (a tf^2))) / 2)
+    assert traj.tb[0] == pytest.approx(expected_tb, rel=1e-14)
+    assert traj.v_max[0] == pytest.approx(1e308 * expected_tb, rel=1e-14)  # eq. 7.3
+    t = np.linspace(0.0, 1.0, 1001)
+    s = traj.sample(0.001)
+    assert np.isfinite(s.q).all() and np.isfinite(s.qd).all() and np.isfinite(s.qdd).all()
+    assert s.q[0, 0] == 0.0 and s.q[-1, 0] == pytest.approx(1e300, rel=1e-14)
+    assert np.all(np.diff(traj.position(t)[:, 0]) > 0.0)  # no jump: every tick moves forward by about v dt
+    np.testing.assert_allclose(np.diff(traj.position(t)[100:-100, 0]), traj.v_max[0] * 1e-3, rtol=1e-9)
+    assert np.abs(s.qdd).max() <= 1e308
+
+
+def test_blend_time_has_no_overflow_for_huge_distances_and_accelerations():
+    # 4 D / tf computed first overflowed for D near the float maximum, reporting a feasible move infeasible
+    traj = lspb(0.0, 1e308, tf=2.0, acc=1.7e308)
+    x = 4.0 * (1e308 / 1.7e308) / 4.0
+    assert traj.tb[0] == pytest.approx((1.0 - math.sqrt(1.0 - x)) * 2.0 / 2.0, rel=1e-12)
+    assert np.isfinite(traj.sample(0.01).q).all()
+
+
+def test_blends_at_the_minimum_acceleration_never_overlap():
+    # at acc = 4 D / tf^2 rounding could put tb a hair above tf / 2
+    for tf in (0.0546875, 0.1, 1.3, 7.77):
+        traj = lspb(0.0, 1.0, tf=tf, acc=4.0 / tf**2)
+        b = traj.joint_breakpoints[:, 0]
+        assert np.all(np.diff(b) >= 0.0) and traj.tb[0] <= tf / 2

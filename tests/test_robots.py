@@ -22,6 +22,7 @@ from robotraj_gym.robots import (
     ORIENTATION_TOL,
     POSITION_TOL,
     IKError,
+    JointLimitWarning,
     Planar2R,
     WorkspaceError,
     load_arm,
@@ -348,3 +349,76 @@ def test_arms_in_one_process_do_not_share_a_client(arms):
     finally:
         second.close()
     np.testing.assert_array_equal(arms["kuka_iiwa"].fk(arms["kuka_iiwa"].home), Ta)  # closing one leaves the other
+
+
+# ------------------------------------------------- joint limits and global IK
+def test_fk_outside_the_joint_limits_warns_and_inside_does_not(arms):
+    import warnings
+
+    arm = arms["xarm6"]
+    q = arm.home.copy()
+    q[2] = arm.joint_limits[2, 1] + 0.3  # joint 3 past its upper limit
+    with pytest.warns(JointLimitWarning, match=r"joint 3 \(joint3\) at 0.49198"):
+        arm.fk(q)
+    limited = Planar2R(joint_limits=np.radians([[-90.0, 90.0], [-150.0, -10.0]]))
+    with pytest.warns(JointLimitWarning, match="joint 2"):
+        limited.fk([0.0, 0.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        arm.fk(arm.home)
+        limited.fk(limited.home)
+        Planar2R().fk([10.0, -10.0])  # unlimited joints
+
+
+def test_ik_outside_the_joint_limits_names_the_pinned_joint():
+    """The iiwa's elbow angle is fixed by the shoulder-wrist distance: with joint 4
+    held to +-0.5 rad, home's pose (joint 4 at -1.2) is in reach only past the limit."""
+    arm = load_arm("kuka_iiwa")
+    try:
+        T = arm.fk(arm.home)
+        limits = arm.joint_limits.copy()
+        limits[3] = (-0.5, 0.5)
+        arm.joint_limits = limits
+        with pytest.raises(IKError) as info:
+            arm.ik_endpoint(T, what="pose1 (the goal)")
+        err = info.value
+        assert err.joint == 3 and err.limit in (-0.5, 0.5) and err.what == "pose1 (the goal)"
+        assert "pose1 (the goal)" in str(err) and "joint 4 (lbr_iiwa_joint_4) is pinned at its" in str(err)
+        assert abs(err.q[3]) == pytest.approx(0.5)  # the best effort is at the limit
+        assert abs(err.q_unlimited[3]) == pytest.approx(1.2, abs=1e-4)  # and the limit-free solve shows why
+        with pytest.warns(JointLimitWarning):
+            reached = arm.fk(err.q_unlimited)
+        assert np.linalg.norm(reached[:3, 3] - T[:3, 3]) < POSITION_TOL
+    finally:
+        arm.close()
+
+
+def test_endpoint_ik_is_global_and_keeps_the_solution_nearest_the_seed(arms):
+    arm = arms["kuka_iiwa"]
+    target = random_configs(arm, 1, 7)[0]
+    T = arm.fk(target)
+    far = arm.joint_limits[:, 0] + 1e-3  # every joint near its lower limit: a poor local start
+    q = arm.ik_endpoint(T, q_seed=far)
+    reached = arm.fk(q)
+    assert np.linalg.norm(reached[:3, 3] - T[:3, 3]) < POSITION_TOL
+    np.testing.assert_array_equal(arm.ik_endpoint(T, q_seed=target), target)  # a seed that reaches T is kept
+
+
+def test_2r_tracking_says_why_a_tick_is_missed():
+    arm = Planar2R(joint_limits=np.radians([[-180.0, 180.0], [-150.0, -10.0]]))
+    inside = arm.ik_track([0.2, 0.0], arm.home)  # needs the elbow folded past -150 deg
+    assert (inside.reached, inside.cause, inside.joint) == (False, "joint_limit", 1)
+    outside = arm.ik_track([3.0, 0.0], arm.home)
+    assert (outside.reached, outside.cause) == (False, "workspace")
+    ok = arm.ik_track([1.0, 0.5], arm.home)
+    assert ok.reached and ok.cause is None
+
+
+def test_urdf_tracking_says_why_a_tick_is_missed(arms):
+    arm = arms["kuka_iiwa"]
+    T = arm.fk(arm.home)
+    far = T.copy()
+    far[:3, 3] = [0.0, 0.0, 2.0]  # beyond the reach
+    step = arm.ik_track(far, arm.home)
+    assert (step.reached, step.cause) == (False, "workspace")
+    assert arm.ik_track(T, arm.home).cause is None

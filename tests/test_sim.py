@@ -393,3 +393,21 @@ def test_execution_logs_pickle_with_their_clearance(planar):
     assert not back.q.flags.writeable
     with pytest.raises(TypeError):
         back.clearance[ball] = 0.0  # still read-only
+
+
+def test_connecting_prints_nothing_on_stdout():
+    """PyBullet echoes ``argv[0]=`` on C's stdout when BulletClient connects (it passes options="");
+    in a notebook that lands in the cell's output. The package's clients connect without it."""
+    import subprocess
+    import sys
+
+    def stdout_of(code: str) -> str:
+        return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+
+    control = "import pybullet\nfrom pybullet_utils.bullet_client import BulletClient\nBulletClient(pybullet.DIRECT)"
+    assert "argv[0]=" in stdout_of(control)  # the chatter is there to be seen when it happens
+    ours = (
+        "from robotraj_gym.sim import Simulator\nfrom robotraj_gym.robots import load_arm\n"
+        "sim = Simulator('planar2r')\narm = load_arm('kuka_iiwa')\nprint('ok')"
+    )
+    assert stdout_of(ours) == "ok\n"

@@ -164,3 +164,21 @@ def test_gathered_and_run_paths_of_the_evaluator_agree(monkeypatch):
     for a, b in zip(runs, gathered, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)
     assert len(t) == len(runs.t)
+
+
+@pytest.mark.parametrize(
+    ("duration", "dt"),
+    [(3.0 + 1e-8, 1.0), (1.0 + 3e-7 * 0.005, 0.005), (2.0 - 1e-12, 0.5), (0.3 + 1e-9, 0.1), (7.0, 0.005)],
+)
+def test_sample_never_ends_with_a_step_below_a_millionth_of_dt(duration, dt):
+    traj = cubic(0.0, 1.0, duration)
+    t = traj.sample(dt).t
+    steps = np.diff(t)
+    assert t[0] == 0.0 and t[-1] == duration
+    assert steps.min() >= 1e-6 * dt and steps.max() <= dt * (1 + 1e-6) + 1e-15
+    np.testing.assert_allclose(steps[:-1], dt, rtol=1e-9)  # only the last step differs
+
+
+def test_sample_of_a_trajectory_shorter_than_the_merge_threshold_keeps_both_ends():
+    t = cubic(0.0, 1.0, 1e-9).sample(0.005).t
+    assert t.tolist() == [0.0, 1e-9]

@@ -248,10 +248,24 @@ def test_each_subclass_constructor_rebuilds_the_planners_result(name):
     planned = PLANS[name][0]()
     cls = type(planned)
     facts = {key: np.array(value) if isinstance(value, np.ndarray) else value for key, value in planned.facts.items()}
-    rebuilt = cls(planned.breakpoints.tolist(), planned.coefficients.tolist(), **facts)
+    breaks, coeffs = native_parts(planned)
+    rebuilt = cls(breaks.tolist(), coeffs.tolist(), **facts)
     assert_same_trajectory(rebuilt, planned)
-    fast = cls.construct_fast(planned.breakpoints.copy(), planned.coefficients.copy(), **facts)
+    fast = cls.construct_fast(breaks.copy(), coeffs.copy(), **facts)
     assert_same_trajectory(fast, planned)
+    # the merged form is the same curve up to the rounding of its Taylor shifts
+    merged = cls(planned.breakpoints, planned.coefficients, **facts)
+    t = np.linspace(-0.5, planned.duration + 0.5, 77)
+    for order in range(3):
+        np.testing.assert_allclose(merged.evaluate(t, order), planned.evaluate(t, order), rtol=1e-12, atol=1e-12)
+
+
+def native_parts(traj):
+    """The breakpoints and coefficients a trajectory was built from: per joint unless all joints share them."""
+    per_joint = traj.joint_breakpoints
+    if (per_joint == per_joint[:, :1]).all():
+        return traj.breakpoints, traj.coefficients
+    return per_joint, traj.joint_coefficients
 
 
 def test_subclass_constructors_check_their_facts():

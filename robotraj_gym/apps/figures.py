@@ -16,8 +16,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..chapter import FIG_7_2, FIG_7_3, FIG_7_4
-from ..planning import compare_joint_cartesian
-from ..plotting import chapter_cartesian, chapter_lspb, chapter_sim, chapter_via
+from ..planning import compare_joint_cartesian, lspb, scurve
+from ..plotting import chapter_cartesian, chapter_lspb, chapter_sim, chapter_via, plot_lspb_vs_scurve
 from ..robots import Planar2R
 from .sim_demo import figure_7_10_runs
 
@@ -51,6 +51,26 @@ def _hazard(case, number: str, what: str) -> Callable[[], Figure]:
 
 def _fig_7_10() -> Figure:
     return chapter_sim.plot_fig_7_10(figure_7_10_runs())
+
+
+# The S-curve figure's move: long enough that the S-curve reaches every limit, so all
+# seven phases show (T_j = T_c = T_v = 0.25 s); LSPB takes the same v_max and acc.
+SCURVE_MOVE = {"q0": 0.0, "qf": 1.0, "v_max": 1.0, "acc": 2.0, "jerk": 8.0}
+
+
+def _scurve_figure() -> Figure:
+    m = SCURVE_MOVE
+    trapezoid = lspb(m["q0"], m["qf"], acc=m["acc"], v_max=m["v_max"])
+    s_curve = scurve(m["q0"], m["qf"], v_max=m["v_max"], acc=m["acc"], jerk=m["jerk"])
+    return plot_lspb_vs_scurve(
+        trapezoid,
+        s_curve,
+        jerk_limit=m["jerk"],
+        title=(
+            f"LSPB vs jerk-limited S-curve, {m['q0']:g} → {m['qf']:g} rad: v_max = {m['v_max']:g} rad/s, "
+            f"acc = {m['acc']:g} rad/s², jerk = {m['jerk']:g} rad/s³"
+        ),
+    )
 
 
 @dataclass(frozen=True)
@@ -99,6 +119,12 @@ _CATALOGUE = (
     ),
     _Entry("7.10", "via points steer the simulated 2R arm around an obstacle the straight move hits", _fig_7_10),
     _Entry("7.11", "a four-segment LSPB through via points B, C, D, with its blends marked", chapter_via.fig_7_11),
+    # beyond the chapter
+    _Entry(
+        "scurve",
+        "LSPB vs a jerk-limited S-curve on the same move: position, velocity, acceleration, jerk",
+        _scurve_figure,
+    ),
 )
 _BY_NAME = {key: entry for entry in _CATALOGUE for key in (entry.name, *entry.aliases)}
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..planning import InfeasibleTrajectoryError, cubic_via, lspb_via, quintic_via
+from ..planning import InfeasibleTrajectoryError, cubic_via, lspb_via, quintic_via, scurve_minimum_time, scurve_via
 from ..validation import choice, number
 
 __all__ = [
@@ -35,7 +35,11 @@ __all__ = [
     "plan_timed",
 ]
 
-PLANNERS = ("lspb_via", "cubic_via", "quintic_via")
+PLANNERS = ("lspb_via", "cubic_via", "quintic_via", "scurve")
+
+#: The S-curve planner's jerk limit is the acceleration limit reached in this time (s): the envs
+#: give every planner a speed and an acceleration, and this fixes the third limit from them.
+SCURVE_JERK_TIME = 0.1
 
 #: Clearances are reported (and observed) capped at this distance (m):
 #: an obstacle farther away than that makes no difference to the task.
@@ -141,6 +145,8 @@ def plan_through(points: np.ndarray, planner: str, *, v_max, acc):
     """
     if planner == "lspb_via":
         return lspb_via(points, v_max=v_max, acc=acc)
+    if planner == "scurve":
+        return scurve_via(points, v_max=v_max, acc=acc, jerk=_scurve_jerk(acc))
     return plan_timed(
         points, planner, polynomial_durations(points, np.asarray(v_max), np.asarray(acc), planner), acc=acc
     )
@@ -238,15 +244,28 @@ def minimum_durations(points: np.ndarray, planner: str, *, v_limit, acc) -> np.n
     v_limit, acc = np.asarray(v_limit, dtype=float), np.asarray(acc, dtype=float)
     if planner == "lspb_via":
         return _lspb_minimum_durations(np.asarray(points, dtype=float), v_limit, acc)
+    if planner == "scurve":  # rest to rest at every point: each segment's own minimum, its slowest joint
+        dist = np.abs(np.diff(np.asarray(points, dtype=float), axis=0))
+        fastest = scurve_minimum_time(dist, v_limit, acc, _scurve_jerk(acc)).max(axis=1)
+        return np.maximum(fastest, _MIN_SEGMENT)
     return polynomial_durations(points, v_limit, acc, planner)
 
 
-def plan_timed(points: np.ndarray, planner: str, durations: np.ndarray, *, acc):
-    """Plan start -> vias -> goal with ``planner`` and the given segment durations, at rest at both ends."""
+def plan_timed(points: np.ndarray, planner: str, durations: np.ndarray, *, acc, v_max=None):
+    """Plan start -> vias -> goal with ``planner`` and the given segment durations, at rest at both ends.
+
+    The S-curve also needs the speed limit ``v_max`` its durations were computed with.
+    """
     if planner == "lspb_via":
         return lspb_via(points, durations=durations, acc=acc)
+    if planner == "scurve":
+        return scurve_via(points, v_max=v_max, acc=acc, jerk=_scurve_jerk(acc), durations=durations)
     times = np.concatenate([[0.0], np.cumsum(durations)])
     return (cubic_via if planner == "cubic_via" else quintic_via)(points, times)
+
+
+def _scurve_jerk(acc):
+    return np.asarray(acc, dtype=float) / SCURVE_JERK_TIME
 
 
 def try_plan(plan):

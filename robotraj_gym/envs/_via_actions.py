@@ -218,5 +218,7 @@ class ViaActions:
             trajectory, message = try_plan(lambda: plan_through(points, self.planner, v_max=self.v_max, acc=self.acc))
             return PlannedAction(trajectory, message, vias, math.nan, math.nan)
         fastest = self.minimum_durations(points)
-        trajectory, message = try_plan(lambda: plan_timed(points, self.planner, fastest * stretch, acc=self.acc))
+        trajectory, message = try_plan(
+            lambda: plan_timed(points, self.planner, fastest * stretch, acc=self.acc, v_max=self.v_limit)
+        )
         return PlannedAction(trajectory, message, vias, stretch, float(fastest.sum()))

@@ -154,7 +154,8 @@ class ViaPoint2REnv(ViaPointEnv):
     =========================  ============================================  ==============
 
     **Arguments**: ``n_vias=2``, ``planner="lspb_via"`` (or ``"cubic_via"``,
-    ``"quintic_via"``), ``via_frame="line"``, ``via_range=1.0``,
+    ``"quintic_via"``, ``"scurve"``: jerk-limited, stopping at every via
+    point, jerk limit ``max_acceleration / 0.1 s``), ``via_frame="line"``, ``via_range=1.0``,
     ``duration_action=False``, ``physics=True`` (``False``: ideal tracking,
     no dynamics), ``collision_check="analytic"`` (with ``physics=False``:
     exact box-circle distances every tick, no PyBullet; ``"pybullet"``: the
@@ -168,6 +169,8 @@ class ViaPoint2REnv(ViaPointEnv):
 
     **Version History**
 
+    * v0, issue N: ``planner="scurve"`` (jerk-limited segments, at rest on
+      every via point) joins the planners; the defaults are unchanged.
     * v0, issue K: the episode drawn for a seed no longer depends on the
       action settings (before, 12 of 100 held-out seeds gave other episodes
       with ``via_range=0.5``, 18 with ``0.3``); the duration entry maps onto

@@ -2,6 +2,8 @@
 
 * :func:`cubic`, :func:`quintic`: point-to-point polynomials (section 7.3);
 * :func:`lspb`: linear segments with parabolic blends (eqs. 7.1-7.9);
+* :func:`scurve`: jerk-limited seven-phase (double-S) rest-to-rest moves,
+  time-synchronised like Ruckig's (beyond the chapter);
 * :func:`cubic_via`, :func:`quintic_via`, :func:`lspb_via`: through via
   points (sections 7.3-7.4);
 * :func:`cartesian_line`, :func:`compare_joint_cartesian`: straight lines
@@ -32,6 +34,7 @@ from .results import (
     QuinticViaTrajectory,
     ViaTrajectory,
 )
+from .scurve import SCurveTrajectory, SCurveViaTrajectory, scurve, scurve_minimum_time, scurve_via
 from .trajectory import SERVO_PERIOD, Samples, Trajectory
 from .via_lspb import lspb_via
 from .via_polynomial import cubic_via, heuristic_velocities, quintic_via, spline_velocities
@@ -48,6 +51,8 @@ __all__ = [
     "PlanComparison",
     "PolynomialTrajectory",
     "QuinticViaTrajectory",
+    "SCurveTrajectory",
+    "SCurveViaTrajectory",
     "Samples",
     "Trajectory",
     "ViaTrajectory",
@@ -64,5 +69,8 @@ __all__ = [
     "quintic",
     "quintic_coefficients",
     "quintic_via",
+    "scurve",
+    "scurve_minimum_time",
+    "scurve_via",
     "spline_velocities",
 ]

@@ -9,8 +9,15 @@ execute it) and a :class:`PathReport` that measures the chapter's dangers:
 
 * Fig. 7.2, near a singularity: peak joint speed (joint and time), whether a
   joint velocity limit is exceeded, minimum manipulability;
-* Fig. 7.3, outside the workspace: the first tick the arm cannot reach;
-  planning goes on with the best effort and the plan is marked infeasible;
+* Fig. 7.3, outside the workspace: the first tick whose pose no
+  configuration reaches, joint limits or not; planning goes on with the best
+  effort and the plan is marked infeasible;
+* joint limits: the first tick the tracked configuration cannot follow
+  because a joint is pinned at its limit although the pose is in reach.
+  The planner then solves that pose globally (``robot.ik_endpoint``); when
+  another configuration reaches it the path goes on from there and the jump
+  is reported as a configuration change (Fig. 7.4), otherwise the ticks stay
+  unreached and the plan infeasible;
 * Fig. 7.4, configuration change: the IK branch changes along the path.
 
 :func:`compare_joint_cartesian` plans the same endpoints in joint space too,
@@ -28,7 +35,12 @@ Choices this module makes (the chapter leaves them open):
   axes too (rad/s^2, rad/s); a pair ``(linear, angular)`` separates them.
 * **Orientation.** ``"rpy"``: LSPB on roll, pitch, yaw (scipy's extrinsic
   ``"xyz"``, R = Rz(yaw) Ry(pitch) Rx(roll)), each goal angle taken within pi
-  of the start one; the path in rotation space is not the shortest.
+  of the start one; the path in rotation space is not the shortest. The
+  angular ``acc`` and ``v_max`` bound the angle that turns most; the others
+  get the share ``|d_i| / max |d|`` of it, so the three angles blend and
+  cruise for the same times (a shared ``v_max`` would make a move with
+  unequal angle changes infeasible for every speed, as the LSPB of the
+  smaller turn could not cruise that fast in the same ``tf``).
   ``"quaternion"``: LSPB on the rotation angle from 0 to the angle between
   the two orientations, and a slerp by the fraction reached: a geodesic.
 * **Joint velocities** at the ticks come from the Jacobian, ``qd = J^+ [v;
@@ -68,6 +80,7 @@ __all__ = [
     "BranchChange",
     "CartesianPlan",
     "CartesianSamples",
+    "JointLimitHit",
     "JointSpacePlan",
     "PathReport",
     "PlanComparison",
@@ -81,8 +94,13 @@ __all__ = [
 #: another IK solution.
 BRANCH_JUMP = 0.5
 
-#: The chapter's three hazards of Cartesian paths and their figures.
-HAZARDS = {"singularity": "Fig. 7.2", "workspace": "Fig. 7.3", "branch": "Fig. 7.4"}
+#: The hazards of Cartesian paths: the chapter's three with their figures,
+#: and the joint limits the chapter's figures leave out.
+HAZARDS = {"singularity": "Fig. 7.2", "workspace": "Fig. 7.3", "branch": "Fig. 7.4", "joint_limit": "joint limits"}
+
+# While the tracked configuration is pinned at a joint limit, a global IK
+# solve is tried at the first such tick and again every this many ticks.
+_RETRY_TICKS = 25
 
 _ORIENTATIONS = ("rpy", "quaternion")
 _RPY_NAMES = ("roll", "pitch", "yaw")
@@ -159,6 +177,25 @@ class WorkspaceExit:
 
 
 @dataclass(frozen=True)
+class JointLimitHit:
+    """The first tick at which the tracked configuration is stopped by a joint limit.
+
+    The pose there is in reach (a configuration reaches it once the limits
+    are ignored), but ``joint`` would have to pass ``limit`` (rad). When
+    another configuration reaches the pose within the limits, the path goes
+    on from it (``resolved``: a configuration change, reported as the
+    plan's ``branch_change``); ``n_unreached`` ticks stayed unreached.
+    """
+
+    index: int
+    time: float
+    joint: int
+    limit: float
+    resolved: bool
+    n_unreached: int
+
+
+@dataclass(frozen=True)
 class BranchChange:
     """The first tick at which the IK solution changes branch.
 
@@ -192,7 +229,8 @@ class PathReport:
     min_manipulability, min_manipulability_time
         The smallest ``sqrt(det(J J^T))`` along the move and when.
     workspace_exit : WorkspaceExit or None
-        The first tick outside the workspace.
+        The first tick outside the workspace: no configuration reaches it,
+        joint limits or not.
     branch_change : BranchChange or None
         The first change of IK branch (always None for joint-space plans,
         which move between branches continuously).
@@ -200,6 +238,9 @@ class PathReport:
         Largest distance of the tool from the straight segment between the
         endpoints (about zero for a Cartesian plan, what a joint-space plan
         gives up).
+    joint_limit : JointLimitHit or None
+        The first tick the tracked configuration is pinned at a joint limit
+        although the pose is in reach.
 
     Joint indices count from 0; :meth:`summary` prints them from 1.
     """
@@ -215,11 +256,12 @@ class PathReport:
     workspace_exit: WorkspaceExit | None
     branch_change: BranchChange | None
     max_line_deviation: float
+    joint_limit: JointLimitHit | None = None
 
     @property
     def feasible(self) -> bool:
-        """True when every tick is reachable."""
-        return self.workspace_exit is None
+        """True when every tick is reached (within the joint limits)."""
+        return self.workspace_exit is None and (self.joint_limit is None or self.joint_limit.n_unreached == 0)
 
     @property
     def velocity_limit_exceeded(self) -> bool:
@@ -239,6 +281,8 @@ class PathReport:
         found = []
         if self.velocity_excess is not None:
             found.append("singularity")
+        if self.joint_limit is not None:
+            found.append("joint_limit")
         if self.branch_change is not None:
             found.append("branch")
         return tuple(found)
@@ -260,6 +304,17 @@ class PathReport:
         if self.workspace_exit:
             w = self.workspace_exit
             lines.append(f"  leaves the workspace at t = {w.time:.3f} s ({w.n_outside} ticks unreachable)")
+        if self.joint_limit:
+            h = self.joint_limit
+            then = (
+                "another configuration reaches the path from there"
+                if h.resolved
+                else f"{h.n_unreached} ticks unreached"
+            )
+            lines.append(
+                f"  joint {h.joint + 1} is pinned at its limit {h.limit:.6g} rad at t = {h.time:.3f} s "
+                f"though the pose is in reach; {then}"
+            )
         if self.branch_change:
             b = self.branch_change
             change = (
@@ -293,6 +348,19 @@ class _PlannedMove:
         """Return self, or raise :class:`InfeasibleTrajectoryError` when some
         tick is unreachable (call this before executing the plan)."""
         exit_ = self.report.workspace_exit
+        hit = self.report.joint_limit
+        if exit_ is None and hit is not None and hit.n_unreached:
+            raise InfeasibleTrajectoryError(
+                f"the {self.space}-space path is stopped by a joint limit at t = {hit.time:.4g} s "
+                f"(tick {hit.index}): joint {hit.joint + 1} is pinned at {hit.limit:.6g} rad though the pose "
+                f"is in reach, and no configuration within the limits carries the path on; "
+                f"{hit.n_unreached} ticks are unreached",
+                quantity="joint position",
+                asked=hit.limit,
+                bound=hit.limit,
+                kind="maximum",
+                joint=hit.joint,
+            )
         if exit_ is None:
             return self
         residual = float(np.max(exit_.error))
@@ -366,7 +434,7 @@ class PlanComparison:
     __str__ = table
 
 
-_Event = TypeVar("_Event", VelocityExcess, WorkspaceExit, BranchChange)
+_Event = TypeVar("_Event", VelocityExcess, WorkspaceExit, BranchChange, JointLimitHit)
 
 
 def _fmt_event(event: _Event | None, what: Callable[[_Event], str]) -> str:
@@ -379,6 +447,7 @@ _COMPARISON_ROWS: tuple[tuple[str, Callable[[PathReport], str]], ...] = (
     ("velocity limit exceeded", lambda r: _fmt_event(r.velocity_excess, lambda v: f"joint {v.joint + 1}")),
     ("min manipulability", lambda r: f"{r.min_manipulability:.3g}"),
     ("leaves the workspace", lambda r: _fmt_event(r.workspace_exit, lambda w: "yes")),
+    ("stopped by a joint limit", lambda r: _fmt_event(r.joint_limit, lambda h: f"joint {h.joint + 1}")),
     ("IK branch change", lambda r: _fmt_event(r.branch_change, lambda b: "yes")),
     ("max distance from the line (m)", lambda r: f"{r.max_line_deviation:.3g}"),
     ("hazards", lambda r: ", ".join(r.hazards) or "none"),
@@ -473,12 +542,18 @@ def _axis_magnitudes(axes: _Axes, value: npt.ArrayLike | None, name: str) -> Flo
     if linear is None or angular is None:
         return None
     d = axes.n_position
-    out = np.full(axes.start.size, angular)
-    delta = np.abs(axes.goal[:d] - axes.start[:d])
-    moving = delta > 0
-    share = np.where(moving, delta / max(axes.length, 1e-300), 1.0)  # still axes: any positive value
-    out[:d] = linear * share
+    out = np.empty(axes.start.size)
+    out[:d] = linear * _shares(np.abs(axes.goal[:d] - axes.start[:d]), axes.length)
+    turns = np.abs(axes.goal[d:] - axes.start[d:])
+    out[d:] = angular * _shares(turns, float(turns.max(initial=0.0)))
     return out
+
+
+def _shares(delta: FloatArray, whole: float) -> FloatArray:
+    """Each axis's part ``delta / whole`` of a magnitude, so all blend for the
+    same time; a still axis takes the whole (any positive value plans it)."""
+    share: FloatArray = np.where(delta > 0, delta / max(whole, 1e-300), 1.0)
+    return share
 
 
 def _plan_axes(axes: _Axes, tf: float | None, acc: npt.ArrayLike | None, v_max: npt.ArrayLike | None) -> LSPBTrajectory:
@@ -495,11 +570,7 @@ def _in_path_terms(exc: InfeasibleTrajectoryError, axes: _Axes) -> InfeasibleTra
     j = exc.joint if exc.joint is not None else 0
     d = axes.n_position
     if j >= d:
-        name = axes.names[j]
-        message = str(exc).replace(f"joint {j}", f"orientation axis {name!r}")
-        return InfeasibleTrajectoryError(
-            message, quantity=exc.quantity, asked=exc.asked, bound=exc.bound, kind=exc.kind
-        )
+        return _in_turn_terms(exc, axes, j)
     scale = axes.length / abs(axes.goal[j] - axes.start[j])  # axis share -> whole line
     asked, bound = exc.asked * scale, exc.bound * scale
     side = "below the minimum" if exc.kind == "minimum" else "above the maximum"
@@ -509,6 +580,26 @@ def _in_path_terms(exc: InfeasibleTrajectoryError, axes: _Axes) -> InfeasibleTra
         f"linear {exc.quantity} {asked_s} {unit} is {side} {bound_s} {unit} for the "
         f"{axes.length:.6g} m straight line from {np.round(axes.start[:d], 6).tolist()} "
         f"to {np.round(axes.goal[:d], 6).tolist()}",
+        quantity=exc.quantity,
+        asked=asked,
+        bound=bound,
+        kind=exc.kind,
+    )
+
+
+def _in_turn_terms(exc: InfeasibleTrajectoryError, axes: _Axes, j: int) -> InfeasibleTrajectoryError:
+    """The LSPB error of one orientation axis restated for the angle that turns most."""
+    d = axes.n_position
+    turns = np.abs(axes.goal[d:] - axes.start[d:])
+    scale = float(turns.max()) / float(turns[j - d])  # axis share -> the largest turn
+    asked, bound = exc.asked * scale, exc.bound * scale
+    side = "below the minimum" if exc.kind == "minimum" else "above the maximum"
+    unit = "rad/s^2" if exc.quantity == "acceleration" else "rad/s"
+    asked_s, bound_s = format_pair(asked, bound)
+    names = ", ".join(f"{name} {turn:.6g} rad" for name, turn in zip(axes.names[d:], turns, strict=True))
+    return InfeasibleTrajectoryError(
+        f"angular {exc.quantity} {asked_s} {unit} is {side} {bound_s} {unit} for the orientation's turn "
+        f"({names}; the limit applies to the largest, the others get their share)",
         quantity=exc.quantity,
         asked=asked,
         bound=bound,
@@ -553,21 +644,58 @@ def _cartesian_samples(
 
 
 # ----------------------------------------------------------------- IK, qd
-def _track(
-    robot: _Robot, poses: FloatArray, q_start: FloatArray
-) -> tuple[FloatArray, npt.NDArray[np.bool_], list[Any]]:
-    """IK at every tick, each warm-started from the tick before."""
+@dataclass
+class _Tracked:
+    """The IK at every tick: configurations, reached flags, residuals, why a
+    tick was missed (``IKStep.cause``; None when reached or not said), the
+    joint at its limit, and the ticks a global solve moved to another
+    configuration."""
+
+    q: FloatArray
+    reached: npt.NDArray[np.bool_]
+    errors: list[Any]
+    causes: list[str | None]
+    joints: list[int | None]
+    resolved: list[int]
+
+
+def _global_solve(robot: _Robot, pose: FloatArray, seed: FloatArray, time: float) -> FloatArray | None:
+    """The pose solved globally (the configuration nearest ``seed``), or None."""
+    try:
+        return np.asarray(robot.ik_endpoint(pose, q_seed=seed, what=f"the pose at t = {time:.4g} s"), dtype=float)
+    except ValueError:  # WorkspaceError, IKError: no configuration within the limits
+        return None
+
+
+def _track(robot: _Robot, poses: FloatArray, q_start: FloatArray, t: FloatArray) -> _Tracked:
+    """IK at every tick, each warm-started from the tick before.
+
+    A tick the warm start cannot reach because a joint is pinned at its
+    limit is solved globally; a configuration found that way carries the
+    path on (a configuration change).
+    """
     n = poses.shape[0]
-    q = np.empty((n, robot.n_joints))
-    reached = np.empty(n, dtype=bool)
-    errors = []
+    out = _Tracked(np.empty((n, robot.n_joints)), np.empty(n, dtype=bool), [], [], [], [])
     seed = q_start
+    pinned_for = 0  # ticks in a row stopped by a joint limit
     for k in range(n):
         step = robot.ik_track(poses[k], seed)
-        q[k], reached[k] = step.q, step.reached
-        errors.append(step.error)
-        seed = q[k]
-    return q, reached, errors
+        q, reached, cause = step.q, bool(step.reached), getattr(step, "cause", None)
+        if not reached and cause == "joint_limit":
+            if pinned_for % _RETRY_TICKS == 0:
+                other = _global_solve(robot, poses[k], seed, float(t[k]))
+                if other is not None:
+                    q, reached = other, True
+                    out.resolved.append(k)
+            pinned_for = 0 if reached else pinned_for + 1
+        else:
+            pinned_for = 0
+        out.q[k], out.reached[k] = q, reached
+        out.errors.append(step.error)
+        out.causes.append(cause)
+        out.joints.append(getattr(step, "joint", None))
+        seed = out.q[k]
+    return out
 
 
 def _joint_velocities(
@@ -628,13 +756,45 @@ def _first_velocity_excess(
     return VelocityExcess(k, float(t[k]), j, float(speed[k, j]), float(limits[j]))
 
 
-def _first_exit(
-    reached: npt.NDArray[np.bool_], t: FloatArray, positions: FloatArray, errors: list[Any]
-) -> WorkspaceExit | None:
-    if reached.all():
+def _out_of_reach(tracked: _Tracked) -> npt.NDArray[np.bool_]:
+    """Ticks no configuration reaches (a robot that gives no cause: every tick missed)."""
+    return np.array(
+        [not r and c != "joint_limit" for r, c in zip(tracked.reached, tracked.causes, strict=True)], dtype=bool
+    )
+
+
+def _first_exit(tracked: _Tracked, t: FloatArray, positions: FloatArray) -> WorkspaceExit | None:
+    outside = _out_of_reach(tracked)
+    if not outside.any():
         return None
-    k = int(np.argmin(reached))
-    return WorkspaceExit(k, float(t[k]), tuple(positions[k].tolist()), errors[k], int((~reached).sum()))
+    k = int(np.argmax(outside))
+    return WorkspaceExit(k, float(t[k]), tuple(positions[k].tolist()), tracked.errors[k], int(outside.sum()))
+
+
+def _first_joint_limit(robot: _Robot, tracked: _Tracked, t: FloatArray) -> JointLimitHit | None:
+    hits = [k for k, c in enumerate(tracked.causes) if c == "joint_limit"]
+    if not hits:
+        return None
+    k = hits[0]
+    j = tracked.joints[k]
+    j = int(np.argmax(np.abs(tracked.q[k] - tracked.q[max(k - 1, 0)]))) if j is None else int(j)
+    lo, hi = np.asarray(robot.joint_limits, dtype=float)[j]
+    ref = tracked.q[k - 1, j] if k > 0 else tracked.q[k, j]
+    limit = float(lo if abs(ref - lo) < abs(ref - hi) else hi)
+    unreached = sum(1 for i in hits if not tracked.reached[i])
+    return JointLimitHit(k, float(t[k]), j, limit, bool(tracked.resolved) and unreached == 0, unreached)
+
+
+def _resolution_change(robot: _Robot, tracked: _Tracked, t: FloatArray) -> BranchChange | None:
+    """The first configuration change made by a global solve, as a branch change."""
+    if not tracked.resolved or tracked.resolved[0] == 0:
+        return None
+    k = tracked.resolved[0]
+    label_of = getattr(robot, "branch", None)
+    step = np.abs(tracked.q[k] - tracked.q[k - 1])
+    j = int(np.argmax(step))
+    before, after = (label_of(tracked.q[k - 1]), label_of(tracked.q[k])) if label_of else (None, None)
+    return BranchChange(k, float(t[k]), before, after, j, float(step[j]))
 
 
 def _first_branch_change(
@@ -658,15 +818,14 @@ def _report(
     space: str,
     robot: _Robot,
     t: FloatArray,
-    q: FloatArray,
+    tracked: _Tracked,
     qd: FloatArray,
     jacobians: FloatArray,
-    reached: npt.NDArray[np.bool_],
-    errors: list[Any],
     targets: FloatArray,
     a: _Endpoint,
     b: _Endpoint,
 ) -> PathReport:
+    q, reached = tracked.q, tracked.reached
     speed = np.abs(qd)
     valid = reached if reached.any() else np.ones_like(reached)
     masked = np.where(valid[:, None], speed, -1.0)
@@ -684,10 +843,16 @@ def _report(
         velocity_excess=_first_velocity_excess(speed, limits, t, valid),
         min_manipulability=float(w[kw]),
         min_manipulability_time=float(t[kw]),
-        workspace_exit=_first_exit(reached, t, targets, errors),
-        branch_change=_first_branch_change(robot, q, t, reached),
+        workspace_exit=_first_exit(tracked, t, targets),
+        branch_change=_first_change(_first_branch_change(robot, q, t, reached), _resolution_change(robot, tracked, t)),
         max_line_deviation=float(deviation[valid].max()),
+        joint_limit=_first_joint_limit(robot, tracked, t),
     )
+
+
+def _first_change(*changes: BranchChange | None) -> BranchChange | None:
+    found = [c for c in changes if c is not None]
+    return min(found, key=lambda c: c.index) if found else None
 
 
 # ---------------------------------------------------------------- planners
@@ -703,6 +868,7 @@ def cartesian_line(
     dt: float = SERVO_PERIOD,
     elbow: str | None = None,
     q_seed: npt.ArrayLike | None = None,
+    q_goal: npt.ArrayLike | None = None,
 ) -> CartesianPlan:
     """A straight line from ``pose0`` to ``pose1`` planned in Cartesian space.
 
@@ -728,6 +894,12 @@ def cartesian_line(
     q_seed : array_like, optional
         Start configuration guess for the IK of ``pose0`` (``robot.home``
         for URDF arms when omitted).
+    q_goal : array_like, optional
+        A configuration for ``pose1``, or a guess of one: the goal is solved
+        from it (kept as it is when it already reaches ``pose1``) instead of
+        from the start configuration. Either way the endpoints are solved
+        globally when the local solve fails, keeping the solution nearest
+        the seed.
 
     Returns
     -------
@@ -737,8 +909,9 @@ def cartesian_line(
 
     Raises
     ------
-    WorkspaceError
-        When ``pose0`` or ``pose1`` cannot be reached, before any planning.
+    WorkspaceError, IKError
+        When ``pose0`` or ``pose1`` cannot be reached within the joint
+        limits, before any planning; the message names the endpoint.
     InfeasibleTrajectoryError
         When the LSPB parameters cannot produce the move.
     ValueError
@@ -749,18 +922,33 @@ def cartesian_line(
         raise ValueError(f"orientation must be one of {_ORIENTATIONS}, got {orientation!r}")
     dt = positive("dt", dt)
     a, b = _endpoint(robot, pose0, "pose0"), _endpoint(robot, pose1, "pose1")
-    q_start = np.asarray(robot.ik_endpoint(a.native, q_seed=q_seed, elbow=elbow), dtype=float)
-    robot.ik_endpoint(b.native, q_seed=q_start)  # an unreachable goal fails here, before any work
+    q_start, _ = _endpoint_configurations(robot, a, b, q_seed, q_goal, elbow)  # unreachable ends fail here
     axes = _axes(a, b, orientation)
     path = _plan_axes(axes, tf, acc, v_max)
     cart = _cartesian_samples(a, b, axes, path, dt, orientation)
-    q, reached, errors = _track(robot, cart.poses(), q_start)
+    tracked = _track(robot, cart.poses(), q_start, cart.t)
+    q, reached = tracked.q, tracked.reached
     jacobians = np.asarray(robot.jacobian(q))
     qd = _joint_velocities(jacobians, cart.twist(), q, cart.t, reached)
     trajectory = _hermite(cart.t, q, qd)
-    report = _report("cartesian", robot, cart.t, q, qd, jacobians, reached, errors, cart.position, a, b)
+    report = _report("cartesian", robot, cart.t, tracked, qd, jacobians, cart.position, a, b)
     joints = _joint_samples(trajectory, cart.t, q, qd)
     return CartesianPlan(robot, cart, joints, trajectory, report, path=path, axes=axes.names, reached=reached)
+
+
+def _endpoint_configurations(
+    robot: _Robot,
+    a: _Endpoint,
+    b: _Endpoint,
+    q_seed: npt.ArrayLike | None,
+    q_goal: npt.ArrayLike | None,
+    elbow: str | None,
+) -> tuple[FloatArray, FloatArray]:
+    """The start and goal configurations, each solved globally and named in the errors."""
+    q_start = np.asarray(robot.ik_endpoint(a.native, q_seed=q_seed, elbow=elbow, what="pose0 (the start)"))
+    goal_seed = q_start if q_goal is None else q_goal
+    q_end = np.asarray(robot.ik_endpoint(b.native, q_seed=goal_seed, what="pose1 (the goal)"))
+    return q_start.astype(float), q_end.astype(float)
 
 
 def _joint_lspb(q_start: FloatArray, q_end: FloatArray, tf: float, blend: float) -> LSPBTrajectory:
@@ -796,8 +984,9 @@ def _joint_plan(
     s = trajectory.sample(dt)
     jacobians = np.asarray(robot.jacobian(s.q))
     cart = _fk_samples(robot, s, jacobians)
-    reached = np.ones(s.t.size, dtype=bool)
-    report = _report("joint", robot, s.t, s.q, s.qd, jacobians, reached, [None] * s.t.size, cart.position, a, b)
+    n = s.t.size
+    tracked = _Tracked(s.q, np.ones(n, dtype=bool), [None] * n, [None] * n, [None] * n, [])
+    report = _report("joint", robot, s.t, tracked, s.qd, jacobians, cart.position, a, b)
     # Joint-space motion is continuous by construction: crossing from one
     # branch to the other (through the stretched arm) is no hazard here.
     return JointSpacePlan(robot, cart, s, trajectory, replace(report, branch_change=None))
@@ -815,22 +1004,34 @@ def compare_joint_cartesian(
     dt: float = SERVO_PERIOD,
     elbow: str | None = None,
     q_seed: npt.ArrayLike | None = None,
+    q_goal: npt.ArrayLike | None = None,
 ) -> PlanComparison:
     """Plan the same move as a Cartesian straight line and in joint space.
 
     The Cartesian plan is :func:`cartesian_line` with these arguments. The
     joint-space plan converts both endpoints with IK (the start exactly as
-    the Cartesian plan does; the goal on the start's branch when the joint
-    limits allow, angles nearest the start) and runs one LSPB per joint with
+    the Cartesian plan does; the goal from ``q_goal`` when given, else on
+    the start's branch when the joint limits allow, angles nearest the start) and runs one LSPB per joint with
     the same duration and the same blend time as the Cartesian path, so the
     two differ only in the space they interpolate in.
     """
     cart = cartesian_line(
-        robot, pose0, pose1, tf=tf, acc=acc, v_max=v_max, orientation=orientation, dt=dt, elbow=elbow, q_seed=q_seed
+        robot,
+        pose0,
+        pose1,
+        tf=tf,
+        acc=acc,
+        v_max=v_max,
+        orientation=orientation,
+        dt=dt,
+        elbow=elbow,
+        q_seed=q_seed,
+        q_goal=q_goal,
     )
     a, b = _endpoint(robot, pose0, "pose0"), _endpoint(robot, pose1, "pose1")
     q_start = cart.joints.q[0]
-    q_end = np.asarray(robot.ik_endpoint(b.native, q_seed=q_start), dtype=float)
+    goal_seed = q_start if q_goal is None else q_goal
+    q_end = np.asarray(robot.ik_endpoint(b.native, q_seed=goal_seed, what="pose1 (the goal)"), dtype=float)
     blend = float(np.max(cart.path.tb)) if cart.path is not None and cart.duration > 0 else 0.0
     joint = _joint_plan(robot, q_start, q_end, cart.duration, blend, dt, a, b)
     return PlanComparison(cart, joint)

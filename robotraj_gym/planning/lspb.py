@@ -13,7 +13,6 @@ import numpy as np
 import numpy.typing as npt
 
 from ..validation import endpoints, positive, positive_per_joint
-from ._pieces import merge_joint_pieces
 from .errors import InfeasibleTrajectoryError, format_pair
 from .results import LSPBTrajectory
 from .trajectory import FloatArray
@@ -43,25 +42,44 @@ def _raise_acc_too_small(acc: float, dist: float, tf: float, joint: int, segment
     )
 
 
+def _eq76(dist: FloatArray, tf: float, acc: FloatArray, check: bool) -> tuple[FloatArray, FloatArray]:
+    """Blend time tb of eq. 7.6 and the cruise speed acc * tb it gives, per joint.
+
+    With r = dist / acc, x = 4 r / tf^2 and h = (1 + sqrt(1 - x)) / 2:
+    tb = (r / tf) / h and acc tb = (dist / tf) / h. Dividing before
+    multiplying keeps both finite wherever they are representable (acc near
+    the float maximum, tf tiny), and the speed never goes through tb, so a tb
+    too small to represent still gives the right cruise line.
+    """
+    r = dist / acc
+    r_per_tf = r / tf
+    x = 4.0 * (r_per_tf / tf)
+    if check and np.maximum.reduce(x) > 1.0 + _BOUND_RTOL:  # the ufunc's reduce: a fraction of x.max()'s cost
+        j = int(np.argmax(x > 1.0 + _BOUND_RTOL))
+        _raise_acc_too_small(float(acc[j]), float(dist[j]), tf, j)
+    half_root = np.subtract(1.0, x, out=x)  # (1 + sqrt(1 - x)) / 2, in [1/2, 1]
+    np.maximum(half_root, 0.0, out=half_root)
+    np.sqrt(half_root, out=half_root)
+    half_root += 1.0
+    half_root *= 0.5
+    tb: FloatArray = np.divide(r_per_tf, half_root, out=r_per_tf)
+    np.minimum(tb, 0.5 * tf, out=tb)  # at the minimum acc, rounding must not make the blends overlap
+    speed: FloatArray = np.divide(dist / tf, half_root, out=r)
+    return tb, speed
+
+
 def blend_time(dist: npt.ArrayLike, tf: float, acc: npt.ArrayLike, *, check: bool = True) -> FloatArray:
     """Blend time ``tb`` of eq. 7.6 for distances ``abs(qf - qi)`` and magnitudes ``abs(acc)``, per joint.
 
     tb = tf/2 - sqrt(acc^2 tf^2 - 4 acc dist) / (2 acc), computed in the
-    equivalent form 2 dist / (acc tf (1 + sqrt(1 - x))), x = 4 dist / (acc tf^2),
-    which has no cancellation for short moves and gives 0 for no move.
+    equivalent form 2 (dist / acc) / (tf (1 + sqrt(1 - x))), x = 4 dist / (acc tf^2),
+    which has no cancellation for short moves, gives 0 for no move and does
+    not overflow for accelerations near the float maximum.
     Raises :class:`InfeasibleTrajectoryError` when acc < 4 dist / tf^2
     (``check=False`` is for callers whose tf is feasible by construction and
     only rounding can put x above 1).
     """
-    dist, acc = np.asarray(dist, dtype=float), np.asarray(acc, dtype=float)
-    x = (4.0 / tf) * dist / (acc * tf)  # never tf*tf: it underflows for tiny moves
-    if check and x.max() > 1.0 + _BOUND_RTOL:
-        j = int(np.argmax(x > 1.0 + _BOUND_RTOL))
-        _raise_acc_too_small(float(acc[j]), float(dist[j]), tf, j)
-    root = np.sqrt(np.maximum(1.0 - x, 0.0))
-    root += 1.0
-    root *= acc
-    tb: FloatArray = (2.0 / tf) * dist / root
+    tb, _ = _eq76(np.asarray(dist, dtype=float), tf, np.asarray(acc, dtype=float), check)
     return tb
 
 
@@ -142,19 +160,22 @@ _LSPB_COEFFS = np.array(
 _LSPB_COEFFS.setflags(write=False)
 
 
+# Per-joint breakpoints [0, tb, tf - tb, tf] as [0, 0, tf, tf] + [0, 1, -1, 0] tb (exact).
+_BREAK_TF = np.array([[0.0], [0.0], [1.0], [1.0]])
+_BREAK_TB = np.array([[0.0], [1.0], [-1.0], [0.0]])
+_BREAK_TF.setflags(write=False)
+_BREAK_TB.setflags(write=False)
+
+
 def _lspb_pieces(
-    q0: FloatArray, qf: FloatArray, tf: float, tb: FloatArray, a: FloatArray
+    q0: FloatArray, qf: FloatArray, tf: float, tb: FloatArray, a: FloatArray, cruise: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Per-joint breakpoints (4, n) and coefficients (3, 3, n) of eqs. 7.7-7.9."""
+    """Per-joint breakpoints (4, n) and coefficients (3, 3, n) of eqs. 7.7-7.9 (``cruise = a tb``, eq. 7.3)."""
     n = q0.size
-    breaks = np.empty((4, n))
-    breaks[0] = 0.0
-    breaks[1] = tb
-    breaks[2] = tf - tb
-    breaks[3] = tf
-    cruise = a * tb  # eq. 7.3
+    breaks = _BREAK_TB * tb
+    breaks += _BREAK_TF * tf
     basis = np.concatenate((q0, qf, a, cruise, cruise * tb)).reshape(5, n)
-    return breaks, (_LSPB_COEFFS @ basis).reshape(3, 3, n)
+    return breaks, np.matmul(_LSPB_COEFFS, basis).reshape(3, 3, n)
 
 
 def lspb(
@@ -210,7 +231,7 @@ def lspb(
         tf = positive("tf", tf)
         if acc is not None:
             acc_mag = positive_per_joint("acc", acc, n)
-            tb = blend_time(dist, tf, acc_mag)
+            tb, speed = _eq76(dist, tf, acc_mag, True)
         else:
             speed = positive_per_joint("v_max", v_max, n)
             tb, shared = _blend_from_speed(dist, tf, speed)
@@ -222,13 +243,20 @@ def lspb(
         tf = float(minimum_time(dist, acc_mag, speed).max())
         if tf == 0.0:
             return _standstill(q0)
-        tb = blend_time(dist, tf, acc_mag, check=False)  # tf >= every joint's own minimum
+        tb, speed = _eq76(dist, tf, acc_mag, False)  # tf >= every joint's own minimum
     a = direction * acc_mag
-    breaks, coeffs = _lspb_pieces(q0, qf, tf, tb, a)
-    cruise = coeffs[1, 1]  # the linear piece's slope
-    merged_breaks, merged_coeffs = merge_joint_pieces(breaks, coeffs, shared=shared)
+    cruise = direction * speed  # finite: a feasible tf keeps dist / tf below acc tf / 4
+    breaks, coeffs = _lspb_pieces(q0, qf, tf, tb, a, cruise)
+    if shared is None:
+        shared = n == 1 or float(np.maximum.reduce(tb) - np.minimum.reduce(tb)) <= _SAME_INSTANT * max(tf, 1.0)
     return LSPBTrajectory.construct_fast(
-        merged_breaks, merged_coeffs, tb=tb, v_max=cruise, acc=a, tf=tf, blend_intervals=_blends(breaks)
+        breaks[:, 0].copy() if shared else breaks,
+        coeffs,
+        tb=tb,
+        v_max=cruise,
+        acc=a,
+        tf=tf,
+        blend_intervals=_blends(breaks),
     )
 
 

@@ -6,14 +6,33 @@ once, so the via-point planners reuse them for every segment in one call.
 
 from __future__ import annotations
 
+import math
+import sys
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
-from ..validation import endpoints, positive, scalar_or_per_joint
+from ..validation import InvalidArgumentError, endpoints, in_range, positive, scalar_or_per_joint
 from .results import PolynomialTrajectory
 from .trajectory import FloatArray
 
 __all__ = ["cubic", "cubic_coefficients", "quintic", "quintic_coefficients"]
+
+# Double precision, in decimal exponents: the smallest normal number, the
+# smallest subnormal one (the absolute precision near zero), the largest
+# number, the unit roundoff.
+_LOG_TINY = math.log10(sys.float_info.min)
+_LOG_ULP_ZERO = math.log10(5e-324)
+_LOG_HUGE = math.log10(sys.float_info.max)
+_LOG_EPS = math.log10(sys.float_info.epsilon)
+# Head room for the constants of the coefficients (20, 30, ...) times the
+# factorials of the derivatives (jerk of a quintic: 60 a_5).
+_LOG_MARGIN = 4.0
+# Digits a long segment may lose to rounding its tiny coefficients: 16 bits
+# beyond the boundary values' own resolution, so at least 36 of the 52 bits
+# (about 11 digits) survive and values stay right to ~1e-11 of the motion.
+_LOG_SLACK = 16 * math.log10(2.0)
 
 
 def _operand(value: npt.ArrayLike) -> float | FloatArray:
@@ -77,6 +96,211 @@ def quintic_coefficients(
     return out
 
 
+# ------------------------------------------------- double-precision range
+def motion_scale(T: FloatArray, *terms: tuple[npt.ArrayLike, int]) -> FloatArray:
+    """Size of the motion on each segment of duration ``T`` ``(m, 1)``: the
+    largest ``|value| T^power`` over the joints and the boundary values
+    (the rise D with power 0, velocities 1, accelerations 2), shape ``(m,)``."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        parts = [np.max(np.abs(np.asarray(v, dtype=float)) * T**k, axis=-1) for v, k in terms]
+    out: FloatArray = np.max(np.broadcast_arrays(*parts), axis=0)
+    return out
+
+
+def representable(T: FloatArray, degree: int, scale: FloatArray) -> npt.NDArray[np.bool_]:
+    """Per segment: do the coefficients ``a_k ~ scale / T^k`` and the
+    evaluator's powers ``T^k`` stay within double precision: no overflow, and
+    no digits that matter lost below the smallest normal number? ``T`` is
+    ``(m, 1)``, ``scale`` ``(m,)`` (:func:`motion_scale`)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_t = np.log10(T[:, 0])
+        log_s = np.log10(scale)
+    top = degree * log_t  # log10 of T^degree
+    no_overflow = log_s - np.minimum(top, log_t) <= _LOG_HUGE - _LOG_MARGIN  # the largest |a_k|
+    # a coefficient a_k ~ scale / T^k is held to the absolute precision 5e-324 of numbers
+    # near zero, which puts 5e-324 T^k into the position at t = T: that must stay within
+    # 2^16 times the resolution the boundary values have themselves, max(eps scale, 5e-324)
+    # (a rise of a few subnormal quanta is not blamed for digits it never had)
+    precise = _LOG_ULP_ZERO + np.maximum(top, log_t) <= _LOG_SLACK + np.maximum(log_s + _LOG_EPS, _LOG_ULP_ZERO)
+    # the evaluator's powers tau^k of local time: finite, and normal (a subnormal
+    # power has lost digits, and 0 / T^k of a still joint is NaN once T^k underflows)
+    powers = (top <= _LOG_HUGE - _LOG_MARGIN) & (top >= _LOG_TINY)
+    still = scale == 0.0  # every coefficient but a_0 is zero
+    ok: npt.NDArray[np.bool_] = powers & (still | (no_overflow & precise))
+    return ok
+
+
+# The ordinary range, where representable() provably holds, so cubic() and
+# quintic() skip it: 1e-10 <= T <= 1e10, the rise 1e-150 <= max|D| <= 1e150
+# and every velocity and acceleration at most 1e150 in size. Then, for degree
+# <= 5: |log10 T^5| <= 50, so the powers are normal (the bounds are -307.6 and
+# 304.2); the scale lies in [1e-150, 1e150 T^2] within [1e-150, 1e170], so the
+# largest coefficient is at most 1e170 / 1e-50 = 1e220 (no overflow); and the
+# rounding term 5e-324 T^5 <= 5e-274 is far below eps x 1e-150 = 2e-166 (no
+# digits lost). The coefficient matrices of _ordinary_cubic/_quintic then hold
+# entries of at most 30 / T^5 <= 3e51, whose products stay finite too.
+_ORDINARY_T = (1e-10, 1e10)
+_ORDINARY_SQUARE = 1e300  # max|x|^2 <= x.x <= n max|x|^2 bounds max|x| by sums of squares
+
+
+def _ordinary(T: float, D: FloatArray, others: tuple[float | FloatArray, ...]) -> tuple[float | FloatArray, ...] | None:
+    """``others`` (the boundary values, an all-zero vector as the float 0.0, which
+    broadcasts the same and costs nothing) when ``T``, the rise ``D`` and they are
+    in the ordinary range (above); None when they are not."""
+    if not _ORDINARY_T[0] <= T <= _ORDINARY_T[1]:
+        return None
+    rise = float(np.vdot(D, D))  # vdot: no overflow warning
+    if not D.size / _ORDINARY_SQUARE <= rise <= _ORDINARY_SQUARE:
+        return None
+    values = list(others)
+    for i, v in enumerate(others):
+        if type(v) is float:
+            if abs(v) > 1e150:
+                return None
+            continue
+        size = float(np.vdot(v, v))
+        if not size <= _ORDINARY_SQUARE:
+            return None
+        if size == 0.0 and not np.count_nonzero(v):  # a tiny vector's squares can underflow
+            values[i] = 0.0
+    return tuple(values)
+
+
+def _add_terms(
+    high: FloatArray, D: FloatArray, rise: tuple[float, ...], terms: list[tuple[float | FloatArray, tuple[float, ...]]]
+) -> None:
+    """``high[i] = rise[i] D + sum of column[i] v`` over ``terms`` (value v, column): the
+    top coefficients, a linear map of the boundary values. Scalar values add up in
+    Python and are added once; zero ones cost nothing (rest to rest is one outer product)."""
+    np.multiply.outer(rise, D, out=high)
+    constant = [0.0] * len(rise)
+    for value, column in terms:
+        if type(value) is float:
+            if value != 0.0:
+                constant = [c + w * value for c, w in zip(constant, column, strict=True)]
+        else:
+            high += np.multiply.outer(column, value)
+    if any(constant):
+        high += np.array(constant)[:, None]
+
+
+def _ordinary_cubic(
+    q0: FloatArray, D: FloatArray, v0: float | FloatArray, vf: float | FloatArray, T: float
+) -> FloatArray:
+    """(C1) written as multiples of D, v0 and vf, ``(4, n)``; only in the ordinary range."""
+    i1 = 1.0 / T
+    i2 = i1 * i1
+    out = np.empty((4, D.size))
+    out[0] = q0
+    out[1] = v0
+    _add_terms(out[2:], D, (3.0 * i2, -2.0 * i2 * i1), [(v0, (-2.0 * i1, i2)), (vf, (-i1, i2))])
+    return out
+
+
+def _ordinary_quintic(q0: FloatArray, D: FloatArray, values: tuple[float | FloatArray, ...], T: float) -> FloatArray:
+    """(Q1) written as multiples of D, v0, vf, a0 and af, ``(6, n)``; only in the ordinary range."""
+    v0, vf, a0, af = values
+    i1 = 1.0 / T
+    i2 = i1 * i1
+    i3 = i2 * i1
+    i4 = i2 * i2
+    out = np.empty((6, D.size))
+    out[0] = q0
+    out[1] = v0
+    out[2] = 0.5 * a0
+    _add_terms(
+        out[3:],
+        D,
+        (10.0 * i3, -15.0 * i4, 6.0 * i4 * i1),
+        [
+            (v0, (-6.0 * i2, 8.0 * i3, -3.0 * i4)),
+            (vf, (-4.0 * i2, 7.0 * i3, -3.0 * i4)),
+            (a0, (-1.5 * i1, 1.5 * i2, -0.5 * i3)),
+            (af, (0.5 * i1, -i2, 0.5 * i3)),
+        ],
+    )
+    return out
+
+
+def _largest(value: npt.ArrayLike) -> float:
+    if isinstance(value, float):
+        return abs(value)
+    return float(np.maximum.reduce(np.abs(value), axis=None))  # the ufunc's reduce: a fraction of np.max's cost
+
+
+def _one_segment_works(T: float, degree: int, scale: float) -> bool:
+    """:func:`representable` for one segment, in plain floats (the hot path of cubic and quintic)."""
+    if not math.isfinite(scale):
+        return False
+    log_t = math.log10(T)
+    top = degree * log_t
+    if not _LOG_TINY <= top <= _LOG_HUGE - _LOG_MARGIN:
+        return False
+    if scale == 0.0:
+        return True
+    log_s = math.log10(scale)
+    return log_s - min(top, log_t) <= _LOG_HUGE - _LOG_MARGIN and _LOG_ULP_ZERO + max(top, log_t) <= _LOG_SLACK + max(
+        log_s + _LOG_EPS, _LOG_ULP_ZERO
+    )
+
+
+def require_representable(
+    name: str, T: float, degree: int, terms: tuple[tuple[npt.ArrayLike, int], ...], *, what: str = "the duration"
+) -> None:
+    """Raise ``InvalidArgumentError`` naming ``name`` when a polynomial of
+    ``degree`` over ``T`` seconds cannot be held in double precision
+    (:func:`representable`). ``terms`` are the boundary values with their
+    powers of T, as for :func:`motion_scale`; the message gives the nearest
+    duration that works."""
+    sizes = [(_largest(v), k) for v, k in terms]
+
+    def works(t: float) -> bool:
+        try:
+            scale = max(size * t**k if size else 0.0 for size, k in sizes)
+        except OverflowError:  # t**k beyond double precision
+            return False
+        return _one_segment_works(t, degree, scale)
+
+    if works(T):
+        return
+    hint = (
+        f"the coefficients of a degree-{degree} polynomial over T seconds scale as 1/T^k up to k = {degree}; "
+        "beyond this bound they over- or underflow double precision"
+    )
+    good = next((c for c in _towards_one(T) if works(c)), None)
+    if good is None:
+        raise InvalidArgumentError(
+            f"{name} is {what}; no duration gives this move finite coefficients in double precision, "
+            f"got {T!r} (the boundary values are too large)",
+            argument=name,
+            asked=T,
+        )
+    bound = _boundary(works, T, good)
+    if good > T:
+        in_range(name, T, bound, math.inf, what=what, hint=hint)
+    in_range(name, T, 0.0, bound, low_open=True, what=what, hint=hint)
+
+
+def _towards_one(T: float) -> list[float]:
+    """Durations a decade apart from ``T`` towards 1 s and on past it."""
+    step = -1 if T > 1.0 else 1
+    exponent = math.floor(math.log10(T))
+    return [10.0 ** (exponent + step * k) for k in range(1, 640) if abs(exponent + step * k) < 308]
+
+
+def _boundary(works: Callable[[float], bool], bad: float, good: float) -> float:
+    """The value nearest ``bad`` that works, between ``bad`` (fails) and
+    ``good`` (works), by bisection on the logarithm; the answer works."""
+    lo, hi = math.log(bad), math.log(good)
+    for _ in range(64):
+        mid = 0.5 * (lo + hi)
+        if works(math.exp(mid)):
+            hi = mid
+        else:
+            lo = mid
+    return math.exp(hi)
+
+
 def cubic(
     q0: npt.ArrayLike, qf: npt.ArrayLike, tf: float, v0: npt.ArrayLike = 0.0, vf: npt.ArrayLike = 0.0
 ) -> PolynomialTrajectory:
@@ -89,7 +313,15 @@ def cubic(
     q0, qf = endpoints(q0, qf)
     n = q0.size
     tf = positive("tf", tf)
-    coeffs = cubic_coefficients(q0, qf, scalar_or_per_joint("v0", v0, n), scalar_or_per_joint("vf", vf, n), tf)
+    ends: tuple[float | FloatArray, ...] = (scalar_or_per_joint("v0", v0, n), scalar_or_per_joint("vf", vf, n))
+    v0, vf = ends
+    D = qf - q0
+    ordinary = _ordinary(tf, D, ends)
+    if ordinary is not None:
+        coeffs = _ordinary_cubic(q0, D, ordinary[0], ordinary[1], tf)
+    else:
+        require_representable("tf", tf, 3, ((D, 0), (v0, 1), (vf, 1)))
+        coeffs = cubic_coefficients(q0, qf, v0, vf, tf)
     return PolynomialTrajectory.construct_fast(np.array([0.0, tf]), coeffs[None], tf=tf)
 
 
@@ -110,7 +342,15 @@ def quintic(
     q0, qf = endpoints(q0, qf)
     n = q0.size
     tf = positive("tf", tf)
-    v0, vf = scalar_or_per_joint("v0", v0, n), scalar_or_per_joint("vf", vf, n)
-    a0, af = scalar_or_per_joint("a0", a0, n), scalar_or_per_joint("af", af, n)
-    coeffs = quintic_coefficients(q0, qf, v0, vf, a0, af, tf)
+    ends: tuple[float | FloatArray, ...] = tuple(
+        scalar_or_per_joint(name, value, n) for name, value in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af))
+    )
+    v0, vf, a0, af = ends
+    D = qf - q0
+    ordinary = _ordinary(tf, D, ends)
+    if ordinary is not None:
+        coeffs = _ordinary_quintic(q0, D, ordinary, tf)
+    else:
+        require_representable("tf", tf, 5, ((D, 0), (v0, 1), (vf, 1), (a0, 2), (af, 2)))
+        coeffs = quintic_coefficients(q0, qf, v0, vf, a0, af, tf)
     return PolynomialTrajectory.construct_fast(np.array([0.0, tf]), coeffs[None], tf=tf)

@@ -9,8 +9,16 @@ every joint is
 so ``c[i, 0]`` is the position at the start of the piece, ``c[i, 1]`` its
 velocity, ``2 * c[i, 2]`` its acceleration (ascending powers, the chapter's
 ``a_0 + a_1 t + a_2 t^2 + ...``). A cubic is one piece of degree 3, a single
-LSPB three pieces of degree 2 (more when the joints blend for different
-times), Craig's via-point LSPB 2p-1 pieces.
+LSPB three pieces of degree 2, Craig's via-point LSPB 2p-1 pieces.
+
+When the joints' pieces start at different times (LSPB whose joints blend
+for different times, Example 7.1), the breakpoints are per joint instead:
+``t[i, j]`` of shape ``(m+1, n_joints)``, every column starting at 0 and
+all ending at the same time, and joint ``j`` follows its own pieces. The
+trajectory keeps that form and evaluates each joint on its own breakpoints;
+:attr:`Trajectory.breakpoints` and :attr:`Trajectory.coefficients` give
+the same curve on one shared set of breakpoints (their union), computed
+when first asked for.
 
 Evaluation is one vectorised routine (``searchsorted`` to find the piece,
 then the powers of local time times the coefficient matrix, for all times
@@ -30,7 +38,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, TypeVar
 
@@ -38,6 +46,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..validation import finite, positive
+from ._pieces import JointTable, evaluate_joint_pieces, joint_table, merge_joint_pieces
 
 if TYPE_CHECKING:
     from scipy.interpolate import PPoly
@@ -52,6 +61,9 @@ SERVO_PERIOD = 0.005
 
 # Relative tolerance for "the same instant" when times are compared.
 _TIME_EPS = 1e-9
+
+# sample(): a last step shorter than this fraction of dt is merged into the one before.
+_MIN_LAST_STEP = 1e-6
 
 
 class Samples(NamedTuple):
@@ -124,12 +136,12 @@ def derivative_coefficients(coeffs: FloatArray, orders: tuple[int, ...]) -> Floa
     return product.reshape(m, k, len(orders) * n)
 
 
-def _powers(tau: FloatArray, k: int) -> FloatArray:
-    """The matrix ``[1, tau, tau^2, ..., tau^(k-1)]`` of shape ``(N, k)``.
+def _power_rows(tau: FloatArray, k: int) -> FloatArray:
+    """The rows ``1, tau, tau^2, ..., tau^(k-1)``, shape ``(k, N)``.
 
-    Built row by row in a ``(k, N)`` buffer and returned transposed: writing
-    contiguous rows is several times cheaper than strided columns, and
-    ``np.vander`` alone costs more than a whole evaluation at servo sizes.
+    Row by row: writing contiguous rows is several times cheaper than
+    strided columns, and ``np.vander`` alone costs more than a whole
+    evaluation at servo sizes.
     """
     rows = np.empty((k, tau.size))
     rows[0] = 1.0
@@ -137,8 +149,13 @@ def _powers(tau: FloatArray, k: int) -> FloatArray:
         rows[1] = tau
         for j in range(2, k):
             np.multiply(rows[j - 1], tau, out=rows[j])
-    # C order: np.dot with out= needs contiguous operands to avoid copies
-    return np.ascontiguousarray(rows.T)
+    return rows
+
+
+def _powers(tau: FloatArray, k: int) -> FloatArray:
+    """The matrix ``[1, tau, tau^2, ..., tau^(k-1)]`` of shape ``(N, k)``, C order
+    (np.dot with out= needs contiguous operands to avoid copies)."""
+    return np.ascontiguousarray(_power_rows(tau, k).T)
 
 
 def _derivative_order(order: object) -> int:
@@ -148,20 +165,35 @@ def _derivative_order(order: object) -> int:
 
 
 def _checked_curve(breakpoints: npt.ArrayLike, coefficients: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
-    """Breakpoints and coefficients as finite float arrays of the documented shapes, else ``ValueError``."""
+    """Breakpoints and coefficients as finite float arrays of the documented shapes, else ``ValueError``.
+
+    Per-joint breakpoints ``(m+1, n)`` must all end at the same time up to
+    rounding (``_TIME_EPS`` of the duration); the returned copy makes the
+    last row exactly equal.
+    """
     breaks = finite("breakpoints", breakpoints)
     coeffs = finite("coefficients", coefficients)
-    if breaks.ndim != 1 or breaks.size < 2:
-        raise ValueError(f"breakpoints must be 1-D with at least 2 entries, got shape {breaks.shape}")
-    if coeffs.ndim != 3 or coeffs.shape[0] != breaks.size - 1 or coeffs.shape[1] < 1 or coeffs.shape[2] < 1:
+    if breaks.ndim not in (1, 2) or breaks.shape[0] < 2:
+        raise ValueError(f"breakpoints must have shape (m+1,) or (m+1, n_joints) with m >= 1, got shape {breaks.shape}")
+    if coeffs.ndim != 3 or coeffs.shape[0] != breaks.shape[0] - 1 or coeffs.shape[1] < 1 or coeffs.shape[2] < 1:
         raise ValueError(
-            f"coefficients must have shape (m, k, n_joints) with m = len(breakpoints) - 1 = {breaks.size - 1}, "
+            f"coefficients must have shape (m, k, n_joints) with m = len(breakpoints) - 1 = {breaks.shape[0] - 1}, "
             f"got shape {coeffs.shape}"
         )
-    if breaks[0] != 0.0:
-        raise ValueError(f"breakpoints must start at 0, got {breaks[0]!r}")
-    if (np.diff(breaks) < 0).any():
+    if breaks.ndim == 2 and breaks.shape[1] != coeffs.shape[2]:
+        raise ValueError(
+            f"per-joint breakpoints need one column per joint: shape {breaks.shape} for {coeffs.shape[2]} joints"
+        )
+    if (breaks[0] != 0.0).any():
+        raise ValueError(f"breakpoints must start at 0, got {breaks[0].tolist()!r}")
+    if (np.diff(breaks, axis=0) < 0).any():
         raise ValueError(f"breakpoints must be non-decreasing, got {breaks.tolist()!r}")
+    if breaks.ndim == 2:
+        ends = breaks[-1]
+        if ends.max() - ends.min() > _TIME_EPS * max(ends.max(), 1.0):
+            raise ValueError(f"per-joint breakpoints must all end at the same time, got ends {ends.tolist()!r}")
+        breaks = breaks.copy()
+        breaks[-1] = ends.max()
     return breaks, coeffs
 
 
@@ -173,8 +205,9 @@ class Trajectory:
 
     Parameters
     ----------
-    breakpoints : array_like, shape (m+1,)
-        Piece boundaries, starting at 0, non-decreasing.
+    breakpoints : array_like, shape (m+1,) or (m+1, n_joints)
+        Piece boundaries, starting at 0, non-decreasing: shared by all
+        joints, or one column per joint (all ending at the same time).
     coefficients : array_like, shape (m, k, n_joints)
         Ascending-power coefficients in the local time of each piece (see the
         module docstring).
@@ -199,11 +232,16 @@ class Trajectory:
     # property backed by the attribute "_" + name.
     _FACTS: ClassVar[tuple[str, ...]] = ()
 
+    # The curve as built: breakpoints (m+1,) shared or (m+1, n) per joint.
     _breaks: FloatArray
     _coeffs: FloatArray
+    _per_joint: bool
     _inner: FloatArray
     _duration: float
-    _deriv_cache: dict[tuple[int, ...], FloatArray]
+    # evaluation tables by derivative orders, and the merged form once asked for
+    _eval_cache: dict[tuple[int, ...], FloatArray]
+    _tables: dict[tuple[int, ...], JointTable]
+    _merged: tuple[FloatArray, FloatArray] | None
 
     def __init__(self, breakpoints: npt.ArrayLike, coefficients: npt.ArrayLike) -> None:
         breaks, coeffs = _checked_curve(breakpoints, coefficients)
@@ -215,11 +253,13 @@ class Trajectory:
 
         The idea of scipy's ``PPoly.construct_fast``, for code (the planners)
         that builds valid arrays itself. ``breakpoints`` must be float64 of
-        shape ``(m+1,)``, start at 0 and not decrease, ``coefficients`` finite
-        float64 of shape ``(m, k, n_joints)``; arrays that are not give wrong
-        values or errors later, not an error here. The arrays become the
-        trajectory's own and are made read-only, so pass arrays nobody
-        changes afterwards. Use the constructor for anything else.
+        shape ``(m+1,)`` or, per joint, ``(m+1, n_joints)`` (every column
+        starting at 0, not decreasing, the last row all one value),
+        ``coefficients`` finite float64 of shape ``(m, k, n_joints)``; arrays
+        that are not give wrong values or errors later, not an error here.
+        The arrays become the trajectory's own and are made read-only, so
+        pass arrays nobody changes afterwards. Use the constructor for
+        anything else.
 
         A subclass takes its planner facts as keywords, all of them (the names
         are the one thing checked: ``TypeError`` names the missing or unknown
@@ -261,9 +301,12 @@ class Trajectory:
     def _set_curve(self, breaks: FloatArray, coeffs: FloatArray) -> None:
         self._breaks = _readonly(breaks)
         self._coeffs = _readonly(coeffs)
+        self._per_joint = breaks.ndim == 2
         self._inner = breaks[1:-1]
-        self._duration = float(breaks[-1])
-        self._deriv_cache = {}
+        self._duration = float(breaks[-1, 0] if self._per_joint else breaks[-1])
+        self._eval_cache = {}
+        self._tables = {}
+        self._merged = None
 
     def _check_fact_names(self, facts: Mapping[str, object]) -> None:
         if facts.keys() == set(self._FACTS):
@@ -311,12 +354,38 @@ class Trajectory:
     def n_joints(self) -> int:
         return int(self._coeffs.shape[2])
 
+    def _merged_curve(self) -> tuple[FloatArray, FloatArray]:
+        """The curve on one shared set of breakpoints (the union of the joints'), made once when asked for."""
+        if not self._per_joint:
+            return self._breaks, self._coeffs
+        if self._merged is None:
+            breaks, coeffs = merge_joint_pieces(self._breaks, self._coeffs)
+            self._merged = (_readonly(breaks), _readonly(coeffs))
+        return self._merged
+
     @property
     def breakpoints(self) -> FloatArray:
-        return self._breaks
+        """``(M+1,)``: the breakpoints of all joints together (with per-joint pieces, their union)."""
+        return self._merged_curve()[0]
 
     @property
     def coefficients(self) -> FloatArray:
+        """``(M, k, n_joints)``: the coefficients on :attr:`breakpoints`."""
+        return self._merged_curve()[1]
+
+    @property
+    def joint_breakpoints(self) -> FloatArray:
+        """``(m+1, n_joints)``: every joint's own breakpoints (column j for joint j), read-only.
+
+        With shared breakpoints every column is :attr:`breakpoints`.
+        """
+        if self._per_joint:
+            return self._breaks
+        return np.broadcast_to(self._breaks[:, None], (self._breaks.size, self.n_joints))
+
+    @property
+    def joint_coefficients(self) -> FloatArray:
+        """``(m, k, n_joints)``: the coefficients on :attr:`joint_breakpoints`, each joint in its own local time."""
         return self._coeffs
 
     @property
@@ -325,7 +394,8 @@ class Trajectory:
 
     @property
     def n_pieces(self) -> int:
-        return int(self._coeffs.shape[0])
+        """Pieces on :attr:`breakpoints` (all joints together)."""
+        return int(self._merged_curve()[1].shape[0])
 
     def __repr__(self) -> str:
         return (
@@ -334,25 +404,38 @@ class Trajectory:
         )
 
     # ------------------------------------------------------------ evaluation
-    def _evaluate(self, t: FloatArray, orders: tuple[int, ...], *, ascending: bool = False) -> FloatArray:
-        """The evaluator: derivatives ``orders`` at times ``t`` in [0, duration].
+    def _evaluate(self, t: FloatArray, orders: tuple[int, ...], *, ascending: bool = False) -> Sequence[FloatArray]:
+        """The evaluator: derivatives ``orders`` at times ``t`` in [0, duration], one ``(N, n)`` array each.
 
-        ``searchsorted`` finds each time's piece; the powers of its local time
-        times the piece's (derivative) coefficient matrix give the values.
-        Sorted times (the servo grid) fall into contiguous runs, one matrix
-        product per piece; few times per piece or unsorted times use Horner's
-        rule on coefficients gathered per time instead (``ascending=True`` promises
-        sorted times and skips the check).
-
-        Returns ``(N, len(orders) * n)``: column block ``i`` is derivative
-        ``orders[i]``.
+        With per-joint breakpoints every joint is evaluated on its own pieces
+        (:func:`~robotraj_gym.planning._pieces.evaluate_joint_pieces`), never
+        merged. With shared ones ``searchsorted`` finds each time's piece and
+        the powers of its local time times the piece's (derivative)
+        coefficient matrix give the values: sorted times (the servo grid)
+        fall into contiguous runs, one matrix product per piece; few times
+        per piece or unsorted times use Horner's rule on coefficients
+        gathered per time instead. ``ascending=True`` promises sorted times
+        and skips the check. The arrays may be views of one another's buffer.
         """
-        coeffs = self._deriv_cache.get(orders)
+        if self._per_joint:
+            table = self._tables.get(orders)
+            if table is None:
+                table = self._tables[orders] = joint_table(self._breaks, self._coeffs, orders)
+            return evaluate_joint_pieces(table, t, ascending=ascending)
+        n = self._coeffs.shape[2]
+        blocks: FloatArray = self._evaluate_shared(t, orders, ascending).reshape(t.size, len(orders), n)
+        return list(blocks.transpose(1, 0, 2))
+
+    def _evaluate_shared(self, t: FloatArray, orders: tuple[int, ...], ascending: bool) -> FloatArray:
+        """Shared breakpoints: ``(N, len(orders) * n)``, column block ``i`` derivative ``orders[i]``."""
+        coeffs = self._eval_cache.get(orders)
         if coeffs is None:
-            coeffs = self._deriv_cache[orders] = derivative_coefficients(self._coeffs, orders)
+            coeffs = self._eval_cache[orders] = derivative_coefficients(self._coeffs, orders)
         m, k, width = coeffs.shape
         if m == 1:
-            single: FloatArray = np.matmul(_powers(t, k), coeffs[0])
+            # one piece: (width, k) @ (k, N) on the power rows as built, returned as a
+            # transposed view, spares transposing the powers into a copy
+            single: FloatArray = np.matmul(coeffs[0].T, _power_rows(t, k)).T
             return single
         piece = self._inner.searchsorted(t, side="right")
         tau = t - self._breaks[piece]
@@ -376,7 +459,7 @@ class Trajectory:
         order = _derivative_order(order)
         times = finite("t", t)
         flat = times.reshape(-1)
-        values = self._evaluate(np.clip(flat, 0.0, self._duration), (order,))
+        values = self._evaluate(np.clip(flat, 0.0, self._duration), (order,))[0]
         if order > 0:
             outside = (flat < 0.0) | (flat > self._duration)
             if outside.any():
@@ -396,11 +479,20 @@ class Trajectory:
         return self.evaluate(t, 3)
 
     def sample_times(self, dt: float = SERVO_PERIOD) -> FloatArray:
-        """The servo grid ``0, dt, 2 dt, ...`` ending exactly at ``duration``."""
+        """The servo grid ``0, dt, 2 dt, ...`` ending exactly at ``duration``.
+
+        The last step is the remainder ``duration - k dt``, unless that is
+        below ``1e-6 dt`` (a grid that ends a hair after a tick): then the
+        previous tick moves to ``duration`` and the last step is at most
+        ``dt (1 + 1e-6)``. So no step is shorter than ``1e-6 dt``, except the
+        only one of a trajectory shorter than that.
+        """
         dt = positive("dt", dt)
-        steps = int(self._duration / dt + _TIME_EPS)
+        steps = math.floor(self._duration / dt)
         grid = _servo_grid(steps, dt)
-        if self._duration - grid[-1] > _TIME_EPS * max(dt, self._duration):
+        if self._duration == 0.0:
+            return np.zeros(1)
+        if self._duration - grid[-1] > _MIN_LAST_STEP * dt or steps == 0:
             return np.append(grid, self._duration)
         times: FloatArray = grid.copy()
         times[-1] = self._duration
@@ -409,12 +501,12 @@ class Trajectory:
     def sample(self, dt: float = SERVO_PERIOD) -> Samples:
         """Position, velocity and acceleration every ``dt`` seconds.
 
-        The grid includes 0 and ``duration`` (the last step may be shorter).
+        The grid (:meth:`sample_times`) includes 0 and ``duration``; the
+        last step may be shorter than ``dt``.
         """
         times = self.sample_times(dt)
-        n = self._coeffs.shape[2]
         values = self._evaluate(times, (0, 1, 2), ascending=True)
-        return Samples(times, values[:, :n], values[:, n : 2 * n], values[:, 2 * n :])
+        return Samples(times, values[0], values[1], values[2])
 
     # ------------------------------------------------------------ derivation
     def derivative(self, n: int = 1) -> Trajectory:
@@ -425,6 +517,7 @@ class Trajectory:
         Outside that range it holds its end value, like every Trajectory,
         where this trajectory's derivative is zero; the two agree there only
         when the motion ends at rest. ``n = 0`` gives the same curve.
+        Per-joint breakpoints stay per joint.
         """
         order = _derivative_order(n)
         keep = max(self._coeffs.shape[1] - order, 1)  # a constant of zeros past the degree, as scipy's
@@ -443,6 +536,7 @@ class Trajectory:
         The result is a plain :class:`Trajectory`, whatever planners made the
         two parts: their facts (blend times, via times, ...) describe each
         part on its own clock, not the chain. Keep the parts to read them.
+        It has per-joint breakpoints when either part has.
         """
         if not isinstance(other, Trajectory):
             raise TypeError(f"then() expects a Trajectory, got {type(other).__name__}")
@@ -451,13 +545,16 @@ class Trajectory:
         self._check_junction(other, tol)
         k = max(self._coeffs.shape[1], other._coeffs.shape[1])
         coeffs = np.concatenate([_pad_degree(self._coeffs, k), _pad_degree(other._coeffs, k)])
-        breaks = np.concatenate([self._breaks, other._breaks[1:] + self._duration])
+        if self._per_joint or other._per_joint:
+            first, second = self.joint_breakpoints, other.joint_breakpoints
+        else:
+            first, second = self._breaks, other._breaks
+        breaks = np.concatenate([first, second[1:] + self._duration])
         return Trajectory.construct_fast(breaks, coeffs)
 
     def _check_junction(self, other: Trajectory, tol: float) -> None:
-        n = self.n_joints
-        ends = self._evaluate(np.array([self._duration]), (0, 1))[0].reshape(2, n)
-        starts = other._evaluate(np.array([0.0]), (0, 1))[0].reshape(2, n)
+        ends = [values[0] for values in self._evaluate(np.array([self._duration]), (0, 1))]
+        starts = [values[0] for values in other._evaluate(np.array([0.0]), (0, 1))]
         for order, what in ((0, "position"), (1, "velocity")):
             end, start = ends[order], starts[order]
             gap = np.abs(end - start)
@@ -470,11 +567,12 @@ class Trajectory:
                 )
 
     def to_ppoly(self) -> PPoly:
-        """The same curve as a :class:`scipy.interpolate.PPoly` (descending powers)."""
+        """The same curve as a :class:`scipy.interpolate.PPoly` (descending powers, on :attr:`breakpoints`)."""
         from scipy.interpolate import PPoly  # lazy: scipy.interpolate is slow to import and only the converters need it
 
-        c = np.transpose(self._coeffs[:, ::-1, :], (1, 0, 2))
-        return PPoly(c, self._breaks, extrapolate=False)
+        breaks, coeffs = self._merged_curve()
+        c = np.transpose(coeffs[:, ::-1, :], (1, 0, 2))
+        return PPoly(c, breaks, extrapolate=False)
 
 
 def _horner_gathered(coeffs: FloatArray, tau: FloatArray) -> FloatArray:

@@ -22,7 +22,6 @@ import numpy as np
 import numpy.typing as npt
 
 from ..validation import finite, positive, positive_array, positive_per_joint
-from ._pieces import merge_joint_pieces
 from ._via_common import heuristic_rule, via_points
 from .errors import InfeasibleTrajectoryError, format_pair
 from .lspb import minimum_time
@@ -522,11 +521,11 @@ def lspb_via(
         via_times, corners = np.concatenate([[0.0], np.cumsum(t_d)]), expanded.real[1:-1]
     # at T_k an interior blend is at its middle, off the point by abs(a_k) t_k^2 / 8
     via_error = float((np.abs(plan.dv[corners]) * plan.tb[corners]).max()) / 8.0 if p > 2 else 0.0
-    # joints blend for their own times: merge without first checking whether they happen to agree
-    merged_breaks, merged_coeffs = merge_joint_pieces(breaks.reshape(-1, n), coeffs, shared=n == 1)
+    # joints blend for their own times: each keeps its own breakpoints (one joint: shared ones)
+    joint_breaks = breaks.reshape(-1, n)
     return LSPBViaTrajectory.construct_fast(
-        merged_breaks,
-        merged_coeffs,
+        joint_breaks[:, 0].copy() if n == 1 else joint_breaks,
+        coeffs,
         tb=plan.tb,
         t_linear=plan.t_linear,
         v=plan.v,

@@ -27,7 +27,7 @@ from scipy.linalg import solve_banded
 
 from ..validation import scalar_or_per_joint
 from ._via_common import heuristic_rule, via_points
-from .polynomial import cubic_coefficients, quintic_coefficients
+from .polynomial import cubic_coefficients, motion_scale, quintic_coefficients, representable, require_representable
 from .results import QuinticViaTrajectory, ViaTrajectory
 from .trajectory import FloatArray, owned
 
@@ -47,14 +47,14 @@ def _via_times(times: npt.ArrayLike, p: int) -> tuple[FloatArray, FloatArray]:
         raise ValueError(f"times must have one entry per point, shape ({p},), got shape {t.shape}")
     if t[0] != 0.0:
         raise ValueError(
-            f"times must start at 0 (a Trajectory's clock starts at the first point), got times[0] = {t[0]!r}; "
+            f"times must start at 0 (a Trajectory's clock starts at the first point), got times[0] = {float(t[0])!r}; "
             f"subtract it from every entry"
         )
     steps = np.diff(t)
     if steps.min() <= 0.0:
         k = int(steps.argmin())
         raise ValueError(
-            f"times must be strictly increasing, got times[{k + 1}] = {t[k + 1]!r} after times[{k}] = {t[k]!r}"
+            f"times must be strictly increasing, got times[{k + 1}] = {float(t[k + 1])!r} after times[{k}] = {float(t[k])!r}"
         )
     return t, steps[:, None]
 
@@ -67,6 +67,23 @@ def _per_point(value: npt.ArrayLike, p: int, n: int, name: str) -> FloatArray:
     if arr.shape != (p, n):
         raise ValueError(f"{name} must have shape ({p}, {n}), one row per point, got shape {arr.shape}")
     return arr
+
+
+def _require_representable_segments(h: FloatArray, degree: int, *terms: tuple[FloatArray, int]) -> None:
+    """Every segment's polynomial within double precision, else an error naming
+    the first segment's duration (``times[k+1] - times[k]``) with its nearest
+    feasible value (:func:`~robotraj_gym.planning.polynomial.representable`)."""
+    ok = representable(h, degree, motion_scale(h, *terms))
+    if ok.all():
+        return
+    k = int(np.argmin(ok))
+    require_representable(
+        f"times[{k + 1}] - times[{k}]",
+        float(h[k, 0]),
+        degree,
+        tuple((v[k] if np.ndim(v) == 2 else v, power) for v, power in terms),
+        what=f"the duration of segment {k}",
+    )
 
 
 def _end_velocity(value: npt.ArrayLike | None, n: int, name: str) -> _EndVelocity:
@@ -205,7 +222,10 @@ def cubic_via(
     """
     q = via_points(points)
     t, h = _via_times(times, q.shape[0])
+    D = np.diff(q, axis=0)
+    _require_representable_segments(h, 3, (D, 0))  # before the velocities divide by h
     v = _velocities_at_points(velocities, q, h, v0, vf)
+    _require_representable_segments(h, 3, (D, 0), (v[:-1], 1), (v[1:], 1))
     coeffs = cubic_coefficients(q[:-1], q[1:], v[:-1], v[1:], h)
     return ViaTrajectory.construct_fast(t, coeffs, via_times=t.copy(), via_velocities=v)
 
@@ -287,7 +307,10 @@ def quintic_via(
     """
     q = via_points(points)
     t, h = _via_times(times, q.shape[0])
+    D = np.diff(q, axis=0)
+    _require_representable_segments(h, 5, (D, 0))  # before the velocities divide by h
     v = _velocities_at_points(velocities, q, h, v0, vf)
     a = _accelerations_at_points(accelerations, q, h, v)
+    _require_representable_segments(h, 5, (D, 0), (v[:-1], 1), (v[1:], 1), (a[:-1], 2), (a[1:], 2))
     coeffs = quintic_coefficients(q[:-1], q[1:], v[:-1], v[1:], a[:-1], a[1:], h)
     return QuinticViaTrajectory.construct_fast(t, coeffs, via_times=t.copy(), via_velocities=v, via_accelerations=a)

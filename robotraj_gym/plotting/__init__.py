@@ -8,6 +8,7 @@ the simulator or builds a robot: the named chapter figures of
 ``robotraj figure NAME`` are put together in :mod:`robotraj_gym.apps.figures`.
 """
 
+from .scurve_plot import acceleration_jumps, plot_lspb_vs_scurve
 from .trajectory_plot import joint_colors, plot_trajectory, shade_blends
 
-__all__ = ["joint_colors", "plot_trajectory", "shade_blends"]
+__all__ = ["acceleration_jumps", "joint_colors", "plot_lspb_vs_scurve", "plot_trajectory", "shade_blends"]

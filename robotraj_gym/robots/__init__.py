@@ -22,12 +22,18 @@ robots by duck typing; both models offer:
   6 x n ``(v, omega)`` in world axes for URDF arms;
 * ``manipulability(q)``: ``sqrt(det(J J^T))`` (``|det J|`` for the square
   2R Jacobian); ``is_singular(q, tol)``: ``manipulability(q) <= tol``;
-* ``ik_endpoint(pose, *, q_seed=None, elbow=None)``: the configuration a
-  plan starts or ends in; raises :class:`WorkspaceError` (or
-  :class:`IKError`) when the pose cannot be reached;
+* ``ik_endpoint(pose, *, q_seed=None, elbow=None, what="pose")``: the
+  configuration a plan starts or ends in, solved globally (the solution
+  nearest ``q_seed`` among several starts); raises :class:`WorkspaceError`
+  (or :class:`IKError`) naming ``what`` when the pose cannot be reached
+  within the joint limits, and says which joint is pinned at its limit when
+  that is why;
 * ``ik_track(pose, q_seed)``: IK for one servo tick, warm-started from the
-  previous solution; returns :class:`IKStep` ``(q, reached, error)`` with a
-  best effort instead of raising;
+  previous solution; returns :class:`IKStep` ``(q, reached, error, cause,
+  joint)`` with a best effort instead of raising, and why a tick is not
+  reached (out of reach, or a joint at its limit);
+* ``fk(q)`` warns (:class:`JointLimitWarning`) for a configuration outside
+  the joint limits;
 * ``branch(q)`` (the 2R only): ``"up"``, ``"down"`` or None, its IK branch.
 
 The native IK calls are ``Planar2R.ik(xy, elbow="up"|"down")`` and
@@ -39,8 +45,8 @@ held position), and the 2R's generated URDF names its joints ``joint1``,
 
 from typing import TYPE_CHECKING
 
-from ._protocol import IKStep, Robot
-from .errors import IKError, WorkspaceError
+from ._protocol import IK_CAUSES, IKStep, Robot
+from .errors import IKError, JointLimitWarning, WorkspaceError
 from .planar2r import Planar2R
 
 if TYPE_CHECKING:  # the type checker sees the lazy names below as what they are
@@ -67,10 +73,12 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     "ARMS",
+    "IK_CAUSES",
     "ORIENTATION_TOL",
     "POSITION_TOL",
     "IKError",
     "IKStep",
+    "JointLimitWarning",
     "Planar2R",
     "Robot",
     "UrdfArm",

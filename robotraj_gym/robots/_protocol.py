@@ -9,7 +9,12 @@ from typing import NamedTuple, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["IKStep", "Robot"]
+__all__ = ["IK_CAUSES", "IKStep", "Robot"]
+
+
+#: Why a tick was not reached (``IKStep.cause``): the pose is out of the
+#: arm's reach, or reachable only with a joint beyond its limit.
+IK_CAUSES = ("workspace", "joint_limit")
 
 
 class IKStep(NamedTuple):
@@ -19,11 +24,18 @@ class IKStep(NamedTuple):
     the best effort (the configuration that comes closest). ``error`` is the
     task-space residual: the position error in m for the planar arm, the pair
     (position error in m, orientation error in rad) for URDF arms.
+
+    When ``reached`` is False, ``cause`` says why (one of :data:`IK_CAUSES`):
+    ``"workspace"`` when no configuration reaches the pose even with the
+    joint limits removed, ``"joint_limit"`` when one does but needs ``joint``
+    (index from 0) beyond its limit, where the best effort is pinned.
     """
 
     q: NDArray[np.float64]
     reached: bool
     error: float | tuple[float, float]
+    cause: str | None = None
+    joint: int | None = None
 
 
 @runtime_checkable
@@ -64,7 +76,7 @@ class Robot(Protocol):
     def is_singular(self, q: ArrayLike, tol: float = ...) -> bool | NDArray[np.bool_]: ...
 
     def ik_endpoint(
-        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None
+        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None, what: str = "pose"
     ) -> NDArray[np.float64]: ...
 
     def ik_track(self, pose: ArrayLike, q_seed: ArrayLike) -> IKStep: ...

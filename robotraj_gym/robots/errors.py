@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["IKError", "WorkspaceError"]
+from ..validation import format_pair
+
+__all__ = ["IKError", "JointLimitWarning", "WorkspaceError"]
 
 
 class WorkspaceError(ValueError):
@@ -45,17 +47,28 @@ class WorkspaceError(ValueError):
     def outside(
         cls, target: ArrayLike, distance: float, inner: float, outer: float, what: str = "target"
     ) -> WorkspaceError:
-        """The standard message for a point outside ``inner <= r <= outer``."""
-        side = f"inside the inner radius {inner:.6g}" if distance < inner else f"beyond the reach {outer:.6g}"
-        coords = ", ".join(f"{x:.6g}" for x in np.ravel(target))
+        """The standard message for a point outside ``inner <= r <= outer``.
+
+        The distance and the radius it violates are printed with the digits
+        that tell them apart (2.0000001 beyond the reach 2), the coordinates
+        in full (the shortest repr that round-trips).
+        """
+        radius = inner if distance < inner else outer
+        shown, bound = format_pair(distance, radius)
+        side = f"inside the inner radius {bound}" if distance < inner else f"beyond the reach {bound}"
+        coords = ", ".join(repr(float(x)) for x in np.ravel(target))
         return cls(
-            f"{what} ({coords}) is at distance {distance:.6g} from the base, {side}: "
+            f"{what} ({coords}) is at distance {shown} from the base, {side}: "
             f"the reachable workspace is {inner:.6g} <= r <= {outer:.6g}",
             distance=distance,
             inner_radius=inner,
             outer_radius=outer,
             target=target,
         )
+
+
+class JointLimitWarning(UserWarning):
+    """Forward kinematics was asked for a configuration outside the joint limits."""
 
 
 class IKError(ValueError):
@@ -70,15 +83,40 @@ class IKError(ValueError):
     q : numpy.ndarray
         The best configuration found (the last iterate), for callers that
         want a best effort.
+    joint : int or None
+        When the pose is reachable only beyond the joint limits: the joint
+        (index from 0) that would have to pass its limit, where the best
+        effort is pinned; None otherwise.
+    limit : float or None
+        That joint's limit (rad).
+    q_unlimited : numpy.ndarray or None
+        A configuration that reaches the pose once the limits are ignored.
+    what : str
+        The pose that failed, as the caller named it ("pose1 (the goal)").
     """
 
     def __init__(
-        self, message: str, *, position_error: float, orientation_error: float, q: ArrayLike | None = None
+        self,
+        message: str,
+        *,
+        position_error: float,
+        orientation_error: float,
+        q: ArrayLike | None = None,
+        joint: int | None = None,
+        limit: float | None = None,
+        q_unlimited: ArrayLike | None = None,
+        what: str = "pose",
     ) -> None:
         super().__init__(message)
         self.position_error = float(position_error)
         self.orientation_error = float(orientation_error)
         self.q: NDArray[np.float64] | None = None if q is None else np.array(q, dtype=float)
+        self.joint = joint
+        self.limit = None if limit is None else float(limit)
+        self.q_unlimited: NDArray[np.float64] | None = (
+            None if q_unlimited is None else np.array(q_unlimited, dtype=float)
+        )
+        self.what = what
 
     @property
     def residual(self) -> tuple[float, float]:

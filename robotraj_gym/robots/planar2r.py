@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..validation import choice, positive, positive_per_joint, stack_of
 from ._protocol import IKStep
-from .errors import WorkspaceError
+from .errors import JointLimitWarning, WorkspaceError
 
 __all__ = ["Planar2R"]
 
@@ -39,6 +40,8 @@ _BRANCHES = ("up", "down")
 # Points within this distance (relative to the arm's reach) outside the
 # annulus count as on its boundary, so rounding never rejects a limit pose.
 _BOUNDARY_RTOL = 1e-12
+# fk warns for a joint beyond its limit by more than this (rad).
+_LIMIT_TOL = 1e-9
 # |sin q2| below this: stretched or folded, neither branch.
 _SINGULAR_SIN = 1e-12
 _TWO_PI = 2.0 * math.pi
@@ -175,10 +178,24 @@ class Planar2R:
         ``phi = q1 + q2`` is not wrapped, so it is continuous along a motion.
         """
         q = _as_q(q)
+        self._warn_outside_limits(q)
         q1, q12 = q[..., 0], q[..., 0] + q[..., 1]
         x = self.l1 * np.cos(q1) + self.l2 * np.cos(q12)
         y = self.l1 * np.sin(q1) + self.l2 * np.sin(q12)
         return np.stack([x, y, q12], axis=-1)
+
+    def _warn_outside_limits(self, q: NDArray[np.float64]) -> None:
+        lo, hi = self.joint_limits.T
+        outside = (q < lo - _LIMIT_TOL) | (q > hi + _LIMIT_TOL)
+        if outside.any():
+            index = tuple(int(i) for i in np.argwhere(outside)[0])
+            j = index[-1]
+            warnings.warn(
+                f"Planar2R: fk of a configuration outside the joint limits: joint {j + 1} at "
+                f"{float(q[index]):.6g} rad, limits [{lo[j]:.6g}, {hi[j]:.6g}]",
+                JointLimitWarning,
+                stacklevel=3,
+            )
 
     def ik(self, xy: ArrayLike, elbow: str = "up") -> NDArray[np.float64]:
         """Joint angles that put the tool at ``xy`` on the chosen branch.
@@ -265,7 +282,7 @@ class Planar2R:
         return found
 
     def ik_endpoint(
-        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None
+        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None, what: str = "target"
     ) -> NDArray[np.float64]:
         """The configuration a plan starts or ends in, within the joint limits.
 
@@ -280,7 +297,7 @@ class Planar2R:
         if xy.shape != (2,):
             raise ValueError(f"pose must be one position (x, y), got shape {xy.shape}")
         seed = None if q_seed is None else _as_q(q_seed).reshape(2)
-        self._require_reachable(xy)
+        self._require_reachable(xy, what)
         order: tuple[str, ...]
         if elbow is not None:
             _check_elbow(elbow)
@@ -293,7 +310,7 @@ class Planar2R:
             sols = {b: np.round(self._ik_branch(xy, b), 6).tolist() for b in order}
             r = float(np.hypot(*xy))
             raise WorkspaceError(
-                f"target ({xy[0]:.6g}, {xy[1]:.6g}) is inside the annulus but no elbow "
+                f"{what} ({float(xy[0])!r}, {float(xy[1])!r}) is inside the annulus but no elbow "
                 f"{' or '.join(order)} solution {sols} fits the joint limits {self.joint_limits.tolist()}",
                 distance=r,
                 inner_radius=self.inner_radius,
@@ -307,7 +324,11 @@ class Planar2R:
 
         Never raises for a finite target. Outside the annulus the arm points
         at the target, stretched or folded (the least-squares best effort);
-        ``reached`` is False and ``error`` is the distance still missing.
+        ``reached`` is False, ``error`` is the distance still missing and
+        ``cause`` is ``"workspace"``. Inside it, when no branch fits the
+        joint limits, the arm stops at them: ``cause`` is ``"joint_limit"``
+        and ``joint`` the joint the nearest solution takes furthest beyond
+        its limits.
         """
         xy = _as_xy(pose, "pose")
         seed = _as_q(q_seed).reshape(2)
@@ -316,10 +337,15 @@ class Planar2R:
         found = self._candidates(aim, _BRANCHES, seed)
         if found:
             q = min((q for _, q in found), key=lambda q: float(np.sum((q - seed) ** 2)))
-        else:  # no branch inside the joint limits: stop at the limits
-            q = np.clip(self._ik_branch(aim, self.branch(seed) or "up"), *self.joint_limits.T)
+            error = float(np.linalg.norm(self.fk(q)[:2] - xy))
+            return IKStep(q, inside, error, None if inside else "workspace")
+        # no branch inside the joint limits: stop at the limits
+        wanted = self._ik_branch(aim, self.branch(seed) or "up")
+        q = np.clip(wanted, *self.joint_limits.T)
         error = float(np.linalg.norm(self.fk(q)[:2] - xy))
-        return IKStep(q, inside and bool(found), error)
+        if not inside:
+            return IKStep(q, False, error, "workspace")
+        return IKStep(q, False, error, "joint_limit", int(np.argmax(np.abs(wanted - q))))
 
     def _project_on_annulus(self, xy: NDArray[np.float64], seed: NDArray[np.float64]) -> NDArray[np.float64]:
         """The reachable point nearest ``xy`` (which lies outside the annulus)."""

@@ -14,6 +14,7 @@ is far below the IK tolerances used here (1e-6 m, 1e-5 rad).
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,8 +27,9 @@ from pybullet_utils.bullet_client import BulletClient
 from scipy.spatial.transform import Rotation
 
 from ..validation import rigid_transform, stack_of
+from ._bullet import connect_quietly
 from ._protocol import IKStep
-from .errors import IKError, WorkspaceError
+from .errors import IKError, JointLimitWarning, WorkspaceError
 
 __all__ = ["ARMS", "ORIENTATION_TOL", "POSITION_TOL", "ArmSpec", "UrdfArm", "load_arm", "pose"]
 
@@ -47,6 +49,17 @@ _DLS_ITERATIONS = 100
 _TRACK_ITERATIONS = 20
 # A target this far (relative) beyond the reach bound still counts as inside.
 _REACH_RTOL = 1e-6
+# A joint this close (rad) to a limit is pinned there (the solver clips to
+# the limit exactly); fk warns beyond a limit by more than this.
+_LIMIT_TOL = 1e-9
+# Global IK: quasi-random starts inside the joint limits, after the local
+# ones (the seed and PyBullet's solution from it) fail; a fixed generator
+# keeps every solve reproducible.
+_GLOBAL_STARTS = 12
+_GLOBAL_SEED = 20240607
+# Iterations of the limit-free solve that tells "out of reach" from "a joint
+# at its limit" (it starts at the best effort, already close).
+_DIAGNOSE_ITERATIONS = 40
 
 
 @dataclass(frozen=True)
@@ -131,7 +144,7 @@ class UrdfArm:
         self.name = name
         self.spec = spec
         self.urdf_path = Path(pybullet_data.getDataPath()) / spec.urdf
-        self._client: BulletClient | None = BulletClient(connection_mode=pybullet.DIRECT)
+        self._client: BulletClient | None = connect_quietly(pybullet.DIRECT)
         self._body: int = self._bullet.loadURDF(os.fspath(self.urdf_path), useFixedBase=True)
         self._cache_key: bytes | None = None  # the q the client's joints are set to
         self._read_joints(spec)
@@ -258,6 +271,7 @@ class UrdfArm:
         ``q`` of shape (n,) gives (4, 4); (..., n) gives (..., 4, 4).
         """
         qs = self._check_q(q)
+        self._warn_outside_limits(qs)
         index = self._link(link)
         flat = qs.reshape(-1, self.n_joints)
         out = np.empty((flat.shape[0], 4, 4))
@@ -265,6 +279,19 @@ class UrdfArm:
             pos, rot = self._frame(qk, index)
             out[k] = _homogeneous(pos, rot)
         return out.reshape((*qs.shape[:-1], 4, 4))
+
+    def _warn_outside_limits(self, qs: NDArray[np.float64]) -> None:
+        lo, hi = self.joint_limits.T
+        outside = (qs < lo - _LIMIT_TOL) | (qs > hi + _LIMIT_TOL)
+        if outside.any():
+            index = tuple(int(i) for i in np.argwhere(outside)[0])
+            j = index[-1]
+            warnings.warn(
+                f"{self.name}: fk of a configuration outside the joint limits: joint {j + 1} "
+                f"({self.joint_names[j]}) at {float(qs[index]):.6g} rad, limits [{lo[j]:.6g}, {hi[j]:.6g}]",
+                JointLimitWarning,
+                stacklevel=3,
+            )
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """Geometric Jacobian (6 x n): rows vx, vy, vz, wx, wy, wz of the
@@ -317,24 +344,30 @@ class UrdfArm:
         return err, float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
 
     def _refine(
-        self, q: ArrayLike, position: NDArray[np.float64], rotation: Rotation, iterations: int
+        self,
+        q: ArrayLike,
+        position: NDArray[np.float64],
+        rotation: Rotation,
+        iterations: int,
+        *,
+        limited: bool = True,
     ) -> tuple[NDArray[np.float64], bool, float, float]:
-        """Damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 e, clipped to the limits.
+        """Damped least squares, dq = J^T (J J^T + lambda^2 I)^-1 e, clipped to the limits
+        (unless ``limited`` is False: then the limits are ignored).
 
         The damping adapts (Levenberg-Marquardt): a step that lowers the
         error is taken and the damping relaxed; one that does not is refused
         and the damping raised. Near a singularity this stops the iterates
         from bouncing across it.
         """
-        lo, hi = self.joint_limits.T
+        lo, hi = self.joint_limits.T if limited else (np.full(self.n_joints, -np.inf), np.full(self.n_joints, np.inf))
         qk: NDArray[np.float64] = np.clip(np.array(q, dtype=float), lo, hi)
         err, pe, oe = self._errors(qk, position, rotation)
         damping = _DLS_DAMPING
         for _ in range(iterations):
             if pe < POSITION_TOL and oe < ORIENTATION_TOL:
                 return qk, True, pe, oe
-            J = self._jacobian(qk, self.ee_link_index)
-            step = J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(6), err)
+            step = _dls_step(self._jacobian(qk, self.ee_link_index), err, damping, qk, lo, hi)
             biggest = np.abs(step).max()
             if biggest > _DLS_MAX_STEP:
                 step *= _DLS_MAX_STEP / biggest
@@ -376,44 +409,125 @@ class UrdfArm:
         self._cache_key = None
         self._set(q)
 
-    def ik(self, pose: ArrayLike, q_seed: ArrayLike | None = None) -> NDArray[np.float64]:
-        """Joint angles that put the end effector at ``pose`` (4 x 4).
+    def ik(self, pose: ArrayLike, q_seed: ArrayLike | None = None, *, what: str = "pose") -> NDArray[np.float64]:
+        """Joint angles that put the end effector at ``pose`` (4 x 4), within the joint limits.
 
-        PyBullet's solver starts from ``q_seed`` (``home`` by default); its
-        answer, and the seed itself, are then refined by damped least squares
-        until the position error is below 1e-6 m and the orientation error
-        below 1e-5 rad. Raises :class:`WorkspaceError` when the position is
-        beyond the arm's reach and :class:`IKError` (with the residual and
-        the best configuration) when neither start converges.
+        Local first: a seed that already reaches the pose is returned as it
+        is; otherwise PyBullet's solver starts from ``q_seed`` (``home`` by
+        default), and its answer, then the seed itself, are refined by damped
+        least squares until the position error is below 1e-6 m and the
+        orientation error below 1e-5 rad. When neither converges the solve
+        goes global: PyBullet and the refinement from fixed quasi-random
+        starts inside the limits, keeping the solution nearest the seed.
+
+        Raises :class:`WorkspaceError` when the position is beyond the arm's
+        reach and :class:`IKError` (with the residual and the best
+        configuration) when no start converges; when the pose is reachable
+        with the limits ignored, the error names the joint pinned at its
+        limit. ``what`` names the pose in the messages.
         """
-        position, rotation = self._check_pose(pose)
-        self.check_reachable(position)
+        position, rotation = self._check_pose(pose, what)
+        self.check_reachable(position, what)
         seed = self.home if q_seed is None else self._check_q(q_seed).reshape(self.n_joints)
+        lo, hi = self.joint_limits.T
+        inside = np.clip(seed, lo, hi)
+        _, pe, oe = self._errors(inside, position, rotation)
+        if pe < POSITION_TOL and oe < ORIENTATION_TOL:
+            return inside
         tries: list[tuple[NDArray[np.float64], float, float]] = []
         for start in (self._pybullet_ik(seed, position, rotation), seed):
             q, ok, pe, oe = self._refine(start, position, rotation, _DLS_ITERATIONS)
             if ok:
                 return q
             tries.append((q, pe, oe))
-        q, pe, oe = min(tries, key=lambda t: t[1] + t[2])  # the better start; the first of equals
-        raise IKError(
-            f"{self.name}: IK did not converge: position error {pe:.3g} m (tolerance {POSITION_TOL:g}), "
-            f"orientation error {oe:.3g} rad (tolerance {ORIENTATION_TOL:g})",
+        solutions = []
+        for start in self._global_starts():
+            q, ok, pe, oe = self._refine(
+                self._pybullet_ik(start, position, rotation), position, rotation, _DLS_ITERATIONS
+            )
+            if ok:
+                solutions.append(q)
+            tries.append((q, pe, oe))
+        if solutions:  # the branch nearest the seed
+            return min(solutions, key=lambda q: float(np.sum((q - seed) ** 2)))
+        q, pe, oe = min(tries, key=lambda t: t[1] + t[2])  # the closest attempt; the first of equals
+        raise self._ik_error(q, pe, oe, position, rotation, what)
+
+    def _global_starts(self) -> NDArray[np.float64]:
+        """``home`` and fixed quasi-random configurations inside the limits (the same every call)."""
+        lo, hi = self.joint_limits.T
+        lo, hi = np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi)
+        rng = np.random.default_rng(_GLOBAL_SEED)
+        return np.vstack([self.home, lo + (hi - lo) * rng.random((_GLOBAL_STARTS, self.n_joints))])
+
+    def _limit_free(
+        self, q: NDArray[np.float64], position: NDArray[np.float64], rotation: Rotation
+    ) -> NDArray[np.float64] | None:
+        """A limit-free solve from ``q`` (a best effort, already close): the
+        configuration that reaches the pose with the limits ignored, or None
+        when the pose stays out of reach without them too."""
+        free, ok, _, _ = self._refine(q, position, rotation, _DIAGNOSE_ITERATIONS, limited=False)
+        return free if ok else None
+
+    def _beyond_limits(self, free: NDArray[np.float64]) -> tuple[int, float] | None:
+        """The joint ``free`` takes furthest beyond its limits, with that limit; None when all are inside."""
+        lo, hi = self.joint_limits.T
+        beyond = np.maximum(lo - free, free - hi)
+        j = int(np.argmax(beyond))
+        if beyond[j] <= _LIMIT_TOL:
+            return None
+        return j, float(hi[j] if free[j] > hi[j] else lo[j])
+
+    def _ik_error(
+        self,
+        q: NDArray[np.float64],
+        pe: float,
+        oe: float,
+        position: NDArray[np.float64],
+        rotation: Rotation,
+        what: str,
+    ) -> IKError:
+        residual = (
+            f"position error {pe:.3g} m (tolerance {POSITION_TOL:g}), "
+            f"orientation error {oe:.3g} rad (tolerance {ORIENTATION_TOL:g})"
+        )
+        free = self._limit_free(q, position, rotation)
+        culprit = None if free is None else self._beyond_limits(free)
+        if free is None or culprit is None:
+            return IKError(
+                f"{self.name}: IK did not converge for {what}: {residual}",
+                position_error=pe,
+                orientation_error=oe,
+                q=q,
+                what=what,
+            )
+        j, limit = culprit
+        side = "upper" if limit == self.joint_limits[j, 1] else "lower"
+        return IKError(
+            f"{self.name}: {what} is out of reach within the joint limits: joint {j + 1} ({self.joint_names[j]}) "
+            f"is pinned at its {side} limit {limit:.6g} rad (best effort: {residual}); without the limits "
+            f"the pose is reached with joint {j + 1} at {free[j]:.6g} rad",
             position_error=pe,
             orientation_error=oe,
             q=q,
+            joint=j,
+            limit=limit,
+            q_unlimited=free,
+            what=what,
         )
 
     def ik_endpoint(
-        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None
+        self, pose: ArrayLike, *, q_seed: ArrayLike | None = None, elbow: str | None = None, what: str = "pose"
     ) -> NDArray[np.float64]:
-        """The configuration a plan starts or ends in: :meth:`ik` from ``q_seed``.
+        """The configuration a plan starts or ends in: :meth:`ik` from ``q_seed`` (global
+        when the local solve fails, the solution nearest ``q_seed``).
 
-        ``elbow`` names a branch of the planar arm and must be None here.
+        ``elbow`` names a branch of the planar arm and must be None here;
+        ``what`` names the pose in the errors.
         """
         if elbow is not None:
             raise ValueError(f"elbow={elbow!r} applies to the planar 2R arm only; {self.name} takes a q_seed instead")
-        return self.ik(pose, q_seed)
+        return self.ik(pose, q_seed, what=what)
 
     def ik_track(self, pose: ArrayLike, q_seed: ArrayLike) -> IKStep:
         """IK for one servo tick, warm-started from the previous tick's ``q_seed``.
@@ -422,7 +536,9 @@ class UrdfArm:
         iterations; only when it does not is PyBullet's solver asked (which
         may land on another branch: the planner's jump test sees that).
         Never raises for a finite pose: an unreachable one returns the best
-        effort with ``reached=False`` and ``error = (position, orientation)``.
+        effort with ``reached=False``, ``error = (position, orientation)``
+        and the ``cause``: ``"joint_limit"`` (with the ``joint``) when a
+        limit-free solve reaches the pose, else ``"workspace"``.
         """
         position, rotation = self._check_pose(pose)
         seed = self._check_q(q_seed).reshape(self.n_joints)
@@ -432,7 +548,40 @@ class UrdfArm:
             q2, ok2, pe2, oe2 = self._refine(start, position, rotation, _DLS_ITERATIONS)
             if ok2 or pe2 + oe2 < pe + oe:
                 q, ok, pe, oe = q2, ok2, pe2, oe2
-        return IKStep(q, ok, (pe, oe))
+        if ok:
+            return IKStep(q, True, (pe, oe))
+        distance = float(np.linalg.norm(position - self._center))
+        free = None if distance > self.reach * (1.0 + _REACH_RTOL) else self._limit_free(q, position, rotation)
+        if free is None:
+            return IKStep(q, False, (pe, oe), "workspace")
+        culprit = self._beyond_limits(free)
+        if culprit is None:  # the bounded solve stalled; the free one stayed inside the limits
+            _, pe, oe = self._errors(free, position, rotation)
+            return IKStep(free, True, (pe, oe))
+        return IKStep(q, False, (pe, oe), "joint_limit", culprit[0])
+
+
+def _dls_step(
+    J: NDArray[np.float64],
+    err: NDArray[np.float64],
+    damping: float,
+    q: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """One damped least-squares step; a joint at a limit that the step pushes
+    further out is held (its column removed) and the step solved again with
+    the others, so a redundant arm moves round the limit instead of stalling
+    against it."""
+    held = np.zeros(q.size, dtype=bool)
+    for _ in range(q.size):
+        Jh = np.where(held, 0.0, J)
+        step: NDArray[np.float64] = Jh.T @ np.linalg.solve(Jh @ Jh.T + damping**2 * np.eye(J.shape[0]), err)
+        outward = ~held & (((q <= lo) & (step < 0.0)) | ((q >= hi) & (step > 0.0)))
+        if not outward.any():
+            return step
+        held |= outward
+    return np.zeros_like(q)
 
 
 def _homogeneous(position: NDArray[np.float64], rotation: Rotation) -> NDArray[np.float64]:

@@ -17,6 +17,7 @@ import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
 from ..planning import SERVO_PERIOD, Samples
+from ..robots._bullet import connect_quietly
 from ..validation import choice, in_range, integer, number, positive, vector
 from ._arm import SimArm, resolve_robot, robot_label
 from ._loop import CONTROL_MODES, ServoRun
@@ -65,9 +66,9 @@ def check_gui() -> None:
 def _connect(mode: str) -> BulletClient:
     global _gui_open
     if mode == "direct":
-        return BulletClient(connection_mode=pybullet.DIRECT)
+        return connect_quietly(pybullet.DIRECT)
     check_gui()
-    client = BulletClient(connection_mode=pybullet.GUI)
+    client = connect_quietly(pybullet.GUI)
     if client._client < 0:
         raise GuiUnavailableError("PyBullet could not open its GUI window: use mode='direct'")
     client.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
