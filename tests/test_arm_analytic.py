@@ -162,3 +162,38 @@ def test_speed_capped_model_and_the_capsules_copy():
     q = np.asarray(task.model.home, dtype=float)
     np.testing.assert_allclose(geometry.link_positions(q), task.geometry.link_positions(q))
     env.close()
+
+
+def test_link_pair_table_never_exceeds_pybullets_distance():
+    """The iiwa's links 5 and 7 (the capsules cannot separate them): the table bound is below PyBullet's distance.
+
+    Poses anywhere in the limits and, more of them, where the two links come
+    close (joint 6 near its limits); the table rules out most poses where
+    PyBullet finds the links apart, and none where they touch.
+    """
+    from robotraj_gym.sim.kinematic import link_pair_distances
+
+    env = gym.make("RoboTraj/ViaPointArm-v0", robot="kuka_iiwa", physics=False).unwrapped
+    try:
+        geometry = env.task.geometry
+        assert geometry._pairs and all(table is not None for table in geometry._tables)
+        lo, hi = np.asarray(env.task.model.joint_limits, dtype=float).T
+        rng = np.random.default_rng(41)
+        qs = rng.uniform(lo, hi, size=(1500, len(lo)))
+        close = rng.uniform(1.6, hi[5], size=500) * rng.choice([-1.0, 1.0], size=500)
+        qs[:500, 5] = close
+        distance = link_pair_distances(env.world.raw_sim, qs, geometry._pairs, 0.2)
+        bound = geometry._table_lower(qs)
+        assert (bound <= distance + 1e-9).all()
+        assert not (bound[distance <= 0.0] > 0.0).any()
+        apart = distance > 0.02
+        assert apart.any() and (bound[apart] > 0.0).mean() > 0.95
+        # the same table for every env of the arm, and poses beyond the limits are not bounded
+        again = gym.make("RoboTraj/ViaPointArm-v0", robot="kuka_iiwa", physics=False).unwrapped
+        assert again.task.geometry._tables[0] is geometry._tables[0]
+        again.close()
+        beyond = np.tile(np.asarray(env.task.model.home, dtype=float), (1, 1))
+        beyond[0, 5] = hi[5] + 0.2
+        assert np.isneginf(geometry._table_lower(beyond)).all()
+    finally:
+        env.close()

@@ -477,6 +477,64 @@ def test_path_check_finds_every_contact_up_to_the_first_and_bounds_the_minimum(p
             assert not found.size
 
 
+def test_capsule_ends_follow_the_link_frames_for_few_and_many_poses(peer):
+    """The segment ends (placed per link for many poses, by one batched product for few) are the link frames'."""
+    model = arm_capsules(peer.arm)
+    rng = np.random.default_rng(31)
+    lo, hi = peer.arm.joint_limits[:, 0], peer.arm.joint_limits[:, 1]
+    qs = rng.uniform(lo, hi, size=(150, model.n_joints))
+    rot, pos = model.link_frames(qs)  # (N, L + 1, 3, 3), (N, L + 1, 3): checked against PyBullet above
+    frame = model.capsule_link_index + 1
+    many = model.all_ends(qs)
+    for ends, local in zip(many, (model.outer_a, model.outer_b, model.inner_a, model.inner_b), strict=True):
+        expected = np.einsum("nkij,kj->nki", rot[:, frame], local) + pos[:, frame]  # (N, K, 3)
+        np.testing.assert_allclose(np.moveaxis(ends, 0, -1), expected, rtol=0, atol=1e-12)
+    for i in range(0, len(qs), 37):  # one pose at a time: the other code path
+        for one, every in zip(model.all_ends(qs[i : i + 1]), many, strict=True):
+            np.testing.assert_allclose(one[:, 0], every[:, i], rtol=0, atol=1e-12)
+
+
+def test_capsule_clearance_is_the_same_for_few_and_many_segments():
+    """Spheres are measured all at once for few segments and one at a time for many: the same values."""
+    rng = np.random.default_rng(5)
+    a = rng.normal(scale=0.4, size=(300, 6, 3))  # 1800 segments
+    b = a + rng.normal(scale=0.2, size=a.shape)
+    radius = rng.uniform(0.01, 0.05, 6)
+    obstacles = Obstacles.from_shapes(
+        [
+            _Shape("sphere", (0.1, 0.2, 0.3), (0.05,)),
+            _Shape("box", (0.0, -0.3, 0.1), (0.05, 0.1, 0.02)),
+            _Shape("sphere", (-0.2, 0.0, 0.1), (0.08,)),
+            _Shape("sphere", (0.3, -0.1, -0.2), (0.1,)),
+        ]
+    )
+    every = capsule_clearance(a, b, radius, obstacles)
+    rows = np.stack([capsule_clearance(a[n], b[n], radius, obstacles) for n in range(len(a))])
+    np.testing.assert_allclose(every, rows, rtol=0, atol=1e-12)
+    # the spheres against the distance of sampled points of the segments (an upper bound, within the sampling)
+    s = np.linspace(0.0, 1.0, 201)[:, None, None, None]
+    points = a[None] + s * (b - a)[None]  # (S, N, K, 3)
+    for j in (0, 2, 3):
+        sampled = np.linalg.norm(points - obstacles.centers[j], axis=-1).min(axis=0) - radius - obstacles.sizes[j, 0]
+        assert (every[..., j] <= sampled + 1e-12).all()
+        assert (sampled - every[..., j] <= 0.01).all()
+
+
+def test_path_check_with_the_ends_given_is_the_same(peer):
+    """:meth:`ArmCapsules.path_check` with every tick's segment ends given indexes them: the same check."""
+    model = arm_capsules(peer.arm)
+    rng = np.random.default_rng(29)
+    start, goal = _env_like_move(peer.arm, rng)
+    obstacles = Obstacles.from_shapes(_obstacles_near(model, start, goal, rng))
+    s = np.linspace(0.0, 1.0, 300)[:, None]
+    qs = start + (0.5 - 0.5 * np.cos(np.pi * s)) * (goal - start)
+    plain = model.path_check(qs, obstacles, tol=0.002)
+    given = model.path_check(qs, obstacles, tol=0.002, ends=model.all_ends(qs)[:2])
+    np.testing.assert_array_equal(plain.ticks, given.ticks)
+    for field in ("outer", "floor", "pairs", "lower", "best"):
+        np.testing.assert_allclose(getattr(given, field), getattr(plain, field), rtol=0, atol=1e-12)
+
+
 # ------------------------------------------------------------- arguments
 def test_bad_arguments_raise_typed_errors_that_name_them():
     arm = load_arm("xarm6")

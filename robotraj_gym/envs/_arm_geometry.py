@@ -16,10 +16,12 @@ obstacle's minimum could hide. The verdict of :func:`analytic_log` is
 * self contacts are PyBullet's: the arm alone is posed and read
   (:func:`~robotraj_gym.sim.kinematic.probe_pose`) at the ticks where the
   outer capsules of a self pair touch; link pairs the capsules cannot
-  separate at ``home`` (the iiwa's links 5 and 7) are measured in PyBullet
-  every 32nd tick and bounded in between by how fast the joints between
-  them turn (measured again wherever that bound reaches zero); the ticks
-  are probed in order, up to the first self contact PyBullet finds;
+  separate at ``home`` (the iiwa's links 5 and 7) are bounded by a table of
+  PyBullet's distance over the (at most two) joints between them, measured
+  once per process; where it cannot rule a tick out, PyBullet measures every
+  32nd such tick, bounded in between by how fast those joints turn (measured
+  again wherever that bound reaches zero, up to the first touching tick);
+  the ticks are probed in order, up to the first self contact PyBullet finds;
 * contacts are looked for up to the first one (after it the verdict and
   the first contact are known); the clearance per obstacle is a lower
   bound of the outer capsules' minimum, within :data:`TOLERANCE` of it
@@ -57,6 +59,12 @@ NEAR = 0.1
 TOLERANCE = 0.002
 _PAIR_STRIDE = 32
 _PAIR_RADIUS = 0.2
+# a pair's table: PyBullet's distance on a grid over the (at most two) joints between its links, each cell
+# bounded by the travel to its nearest grid point; the grid is that fine (m of travel per joint)
+_TABLE_SLACK = 0.0075
+_TABLE_JOINTS = 2
+_TABLE_LEVELS = 3  # the coarse grid, then twice finer, twice again, where the coarser cells' bounds reach zero
+_TABLE_POINTS = 8000  # PyBullet queries at most for one table (the finer levels stop when they would exceed it)
 
 
 @dataclass(frozen=True)
@@ -104,6 +112,25 @@ class ArmGeometry:
             alone = (reach_a > 0) != (reach_b > 0)
             lever[:, p] = np.where(alone, reach_a + reach_b, 0.0)
         self._pair_lever = lever
+        self._tables = [self._pair_table(sim, p) for p in range(len(self._pairs))]
+
+    def _pair_table(self, sim, p: int) -> _PairTable | None:
+        """Pair ``p``'s table (see :class:`_PairTable`), or None when the pair has more joints between its links."""
+        joints = np.flatnonzero(self._pair_lever[:, p] > 0.0)
+        if not 0 < joints.size <= _TABLE_JOINTS:
+            return None
+        key = (self.model.arm_name, self._pairs[p], tuple(joints.tolist()))
+        if key not in _TABLES:
+            _TABLES[key] = _PairTable.measure(sim, self.model.home, self._pairs[p], joints, self._pair_lever[joints, p])
+        return _TABLES[key]
+
+    def _table_lower(self, q: np.ndarray) -> np.ndarray:
+        """``(N, P)``: each pair's table bound at the poses ``q`` (-inf for a pair without a table)."""
+        out = np.full((len(q), len(self._pairs)), -np.inf)
+        for p, table in enumerate(self._tables):
+            if table is not None:
+                out[:, p] = table.lower(q)
+        return out
 
     # ---------------------------------------------------------------- parts
     def endpoints_clear(self, qs: np.ndarray, shapes: Obstacles) -> bool:
@@ -115,16 +142,26 @@ class ArmGeometry:
         return self.model.link_frames(q)[1][1:]
 
     def _pair_doubt(self, sim_of: Callable, q: np.ndarray) -> np.ndarray:
-        """``(N,)`` ticks where a link pair the capsules cannot check may touch (PyBullet, travel bound between)."""
+        """``(N,)`` ticks where a link pair the capsules cannot check may touch (PyBullet, travel bound between).
+
+        Each pair's table bound rules most ticks out; the others are measured
+        in PyBullet up to the first touching one (those after it are left in doubt).
+        """
         n = len(q)
         doubt = np.zeros(n, dtype=bool)
         if not self._pairs:
+            return doubt
+        table = self._table_lower(q)
+        # only ticks whose table bound reaches zero are looked at: PyBullet at every 32nd of them (and the last)
+        wanted = (table <= 0.0).any(axis=1)
+        if not wanted.any():
             return doubt
         sim = sim_of(False)
         cum = np.concatenate(
             [np.zeros((1, len(self._pairs))), np.cumsum(np.abs(np.diff(q, axis=0)) @ self._pair_lever, axis=0)]
         )
-        index = np.unique(np.r_[np.arange(0, n, _PAIR_STRIDE), n - 1])
+        candidates = np.flatnonzero(wanted)
+        index = np.unique(np.r_[candidates[::_PAIR_STRIDE], candidates[-1]])
         values = np.full((n, len(self._pairs)), np.nan)
         values[index] = link_pair_distances(sim, q[index], self._pairs, _PAIR_RADIUS)
         done = np.zeros(n, dtype=bool)
@@ -132,17 +169,20 @@ class ArmGeometry:
         while True:
             known = np.flatnonzero(done)
             nxt = np.minimum(np.searchsorted(known, np.arange(n)), known.size - 1)
-            prv = np.searchsorted(known, np.arange(n), side="right") - 1
+            prv = np.maximum(np.searchsorted(known, np.arange(n), side="right") - 1, 0)
             bound = np.maximum(
-                values[known[prv]] - (cum - cum[known[prv]]), values[known[nxt]] - (cum[known[nxt]] - cum)
+                values[known[prv]] - np.abs(cum - cum[known[prv]]), values[known[nxt]] - np.abs(cum[known[nxt]] - cum)
             )
-            todo = np.flatnonzero((bound <= 0.0).any(axis=1) & ~done)
+            bound = np.maximum(bound, table)
+            touching = done & (values <= 0.0).any(axis=1)
+            # contacts matter up to the first (the caller probes in order): ticks after a touching one stay in doubt
+            first = int(np.argmax(touching)) if touching.any() else n
+            todo = np.flatnonzero((bound <= 0.0).any(axis=1) & ~done & (np.arange(n) < first))
             if not todo.size:
                 break
             values[todo] = link_pair_distances(sim, q[todo], self._pairs, _PAIR_RADIUS)
             done[todo] = True
-        doubt[done] = (values[done] <= 0.0).any(axis=1)
-        return doubt
+        return touching | (~done & (bound <= 0.0).any(axis=1))
 
     # ------------------------------------------------------------- a whole run
     def _self_contacts(self, q: np.ndarray, ticks: np.ndarray, sim_of: Callable) -> dict[int, list[tuple]]:
@@ -166,7 +206,7 @@ class ArmGeometry:
                 break
         return found
 
-    def run(self, q: np.ndarray, shapes: Obstacles, sim_of: Callable, *, stop: bool = False):
+    def run(self, q: np.ndarray, shapes: Obstacles, sim_of: Callable, *, stop: bool = False, ends=None):
         """Contacts and clearance per obstacle of the poses ``q (N, n)``, the outer capsules' verdict (see the module).
 
         ``sim_of(obstacles: bool)`` returns the simulator (only the arm alone
@@ -174,10 +214,11 @@ class ArmGeometry:
         the :class:`~robotraj_gym.robots.capsules.PathCheck` and per tick
         with a contact a list of ``(kind, key, link name, other link name,
         depth)`` (obstacles keyed by slot), up to and including the first
-        contact tick, plus each obstacle's deepest tick.
+        contact tick, plus each obstacle's deepest tick. ``ends``: the outer
+        segment ends of every tick of ``q``, when already made.
         """
         model, fc = self.model, self._floor_caps
-        check = model.path_check(q, shapes, floor_caps=fc, near=NEAR, tol=TOLERANCE, stop=stop)
+        check = model.path_check(q, shapes, floor_caps=fc, near=NEAR, tol=TOLERANCE, stop=stop, ends=ends)
         obstacle, floor, pair = check.contact_ticks(fc)
         ticks = check.ticks
         links = model.capsule_links
@@ -218,7 +259,7 @@ class ArmGeometry:
                 return True
         return False
 
-    def classify(self, q: np.ndarray, shapes: Obstacles, sim_of: Callable, margin: float) -> MoveVerdict:
+    def classify(self, q: np.ndarray, shapes: Obstacles, sim_of: Callable, margin: float, ends=None) -> MoveVerdict:
         """The reference move through ``q`` by the decision rule (see :class:`MoveVerdict`).
 
         ``lower``: the outer capsules' bound (PyBullet's minimum is at least
@@ -226,7 +267,7 @@ class ArmGeometry:
         where the outer ones penetrate by the margin (PyBullet's minimum is
         at most this; +inf where there are none).
         """
-        check, hits = self.run(q, shapes, sim_of)
+        check, hits = self.run(q, shapes, sim_of, ends=ends)
         m = len(shapes)
         lower = check.lower
         upper = np.full(m, np.inf)
@@ -246,6 +287,73 @@ class ArmGeometry:
             state = "free"
         tick = check.best_tick if m else np.zeros(0, dtype=np.intp)
         return MoveVerdict(state, lower, upper, np.minimum(check.best, check.lower + TOLERANCE), tick)
+
+
+class _PairTable:
+    """A lower bound of PyBullet's distance between two of the arm's links over the joints between them.
+
+    Only the joints between the two links change their distance (the
+    others move both alike), so PyBullet's distance at a grid point (every
+    other joint at home), less the travel to the poses nearest that grid
+    point (half a step per joint, times the joint's ``lever``), bounds the
+    distance below in every pose nearest it. The grid is coarse (about
+    :data:`_TABLE_SLACK` of travel per joint), then twice finer in the cells
+    whose bound reaches zero, and so on (:data:`_TABLE_LEVELS`). The levels
+    are merged into the finest grid: a fine cell holds the best of each
+    level's smallest bound over the cells it meets (``-inf`` outside the joint limits).
+    """
+
+    def __init__(self, joints: np.ndarray, low: np.ndarray, step: np.ndarray, bound: np.ndarray):
+        self.joints, self.low, self.step, self.bound = joints, low, step, bound
+        self._shape = np.array(bound.shape)
+        self._scale = 1.0 / np.where(step > 0, step, 1.0)
+
+    @classmethod
+    def measure(cls, sim, home, pair: tuple[int, int], joints: np.ndarray, lever: np.ndarray) -> _PairTable:
+        """The table of PyBullet link pair ``pair`` over ``joints`` (measured with ``sim``; the arm is left at home)."""
+        lo, hi = np.asarray(sim.robot.joint_limits, dtype=float)[joints].T
+        counts = np.ceil((hi - lo) * lever / (2.0 * _TABLE_SLACK)).astype(int) + 1
+        step = (hi - lo) / np.maximum(counts - 1, 1)
+        merged = np.full(tuple(counts), -np.inf)
+        wanted = np.ones(tuple(counts), dtype=bool)
+        spent = 0
+        for level in range(_TABLE_LEVELS):
+            if level:  # the next level's grid: each point meets the coarse cells of its neighbours
+                merged, wanted = _finer(merged, np.minimum), _finer(wanted, np.logical_or)
+                step = step / 2.0
+            cells = np.argwhere(wanted)
+            if not cells.size or spent + len(cells) > _TABLE_POINTS:
+                break
+            spent += len(cells)
+            poses = np.tile(np.asarray(home, dtype=float), (len(cells) + 1, 1))  # home last: the arm is left there
+            poses[:-1, joints] = lo + cells * step
+            distance = link_pair_distances(sim, poses, [pair], _PAIR_RADIUS)[:-1, 0]
+            index = tuple(cells.T)
+            merged[index] = np.maximum(merged[index], distance - float((lever * step).sum()) / 2.0)
+            wanted = np.zeros_like(wanted)
+            wanted[index] = merged[index] <= 0.0  # measured at this level and not enough
+        return cls(joints, lo, step, merged)
+
+    def lower(self, q: np.ndarray) -> np.ndarray:
+        """``(N,)``: the bound at the poses ``q (N, n)``."""
+        cell = np.rint((q[:, self.joints] - self.low) * self._scale).astype(np.intp)
+        inside = ((cell >= 0) & (cell < self._shape)).all(axis=1)
+        value = self.bound[tuple(np.clip(cell, 0, self._shape - 1).T)]
+        return np.where(inside, value, -np.inf)
+
+
+def _finer(grid: np.ndarray, combine) -> np.ndarray:
+    """``grid`` on a grid twice as fine: a new point between two old ones ``combine``s both (each axis in turn)."""
+    for axis in range(grid.ndim):
+        grid = np.moveaxis(grid, axis, 0)
+        finer = np.empty((2 * grid.shape[0] - 1, *grid.shape[1:]), dtype=grid.dtype)
+        finer[0::2] = grid
+        finer[1::2] = combine(grid[:-1], grid[1:])
+        grid = np.moveaxis(finer, 0, axis)
+    return grid
+
+
+_TABLES: dict[tuple, _PairTable] = {}  # per arm and pair: made once per process (a URDF's links do not change)
 
 
 def analytic_log(

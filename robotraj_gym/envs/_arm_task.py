@@ -185,13 +185,17 @@ class ArmTask(Task):
                 continue  # the arm alone touches itself or the floor at an end: no obstacles drawn
             draft = self._new_draw(start, goal, [])
             q = self._reference_ticks(start, draft.goal)
+            # the capsules along the reference move, placed once: the obstacle draw and the classification index them
+            poses = None if q is None else self.geometry.model.all_ends(q)
             if given is not None:
                 obstacles = _given_obstacles(given)
             else:
-                obstacles, placed = self._draw_obstacles(rng, start, draft.goal, q, blocked, keep=attempt == _DRAWS - 1)
+                obstacles, placed = self._draw_obstacles(
+                    rng, start, draft.goal, q, blocked, keep=attempt == _DRAWS - 1, poses=poses
+                )
                 if not placed and attempt < _DRAWS - 1:
                     continue  # the capsules would not decide it: drawn again
-            scenario = self._classified(start, goal, obstacles, draft=draft, q=q)
+            scenario = self._classified(start, goal, obstacles, draft=draft, q=q, poses=poses)
             if given is not None or (
                 scenario is not None and scenario.blocked == blocked and scenario.extra["decided"]
             ):
@@ -235,7 +239,7 @@ class ArmTask(Task):
         return start, np.asarray(goal, dtype=float)
 
     def _draw_obstacles(
-        self, rng, start, goal, q: np.ndarray | None, blocked: bool, *, keep: bool = True
+        self, rng, start, goal, q: np.ndarray | None, blocked: bool, *, keep: bool = True, poses=None
     ) -> tuple[list[Obstacle], bool]:
         """The episode's obstacles, placed so that the capsules decide the reference move ``q`` by the margin.
 
@@ -252,8 +256,11 @@ class ArmTask(Task):
         sampled ticks). The random stream drawn is the same whatever passes.
         Returns the obstacles and whether every one passed; unless ``keep``
         (the draw is kept even so), the obstacles after the first that fails
-        are not placed (the draw is given up).
+        are not placed (the draw is given up). ``poses``: the capsule segment
+        ends at every tick of ``q`` (``ArmCapsules.all_ends``), made here when not given.
         """
+        if q is not None and poses is None:
+            poses = self.geometry.model.all_ends(q)
         m = int(rng.integers(self.n_obstacles[0], self.n_obstacles[1] + 1))
         blocker = int(rng.integers(m)) if blocked else -1
         sweep: list = []  # made when an obstacle beside the move is first checked
@@ -261,14 +268,14 @@ class ArmTask(Task):
         every = True
         for i in range(m):
             # after one fails the draw is given up: the others only draw their share of the random stream
-            ob, placed = self._place(rng, start, goal, q, sweep, i == blocker, check=every or keep)
+            ob, placed = self._place(rng, start, goal, q, sweep, i == blocker, check=every or keep, poses=poses)
             obstacles.append(ob)
             every = every and placed
         return obstacles, every
 
-    def _sweep(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _sweep(self, q: np.ndarray, poses) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Outer segment ends ``(3, E, K)`` at ticks of ``q`` about ``_SWEEP_STEP`` of travel apart, and the travel
-        ``(E - 1, K)`` of each capsule between them."""
+        ``(E - 1, K)`` of each capsule between them (``poses``: the segment ends at every tick)."""
         model = self.geometry.model
         cum = np.concatenate(
             [np.zeros((1, model.n_capsules)), np.cumsum(np.abs(np.diff(q, axis=0)) @ model.lever_arms, 0)]
@@ -276,10 +283,11 @@ class ArmTask(Task):
         level = np.floor(cum.max(axis=1) / _SWEEP_STEP)
         ticks = np.flatnonzero(np.r_[True, level[1:] != level[:-1]])
         ticks = np.unique(np.r_[ticks, len(q) - 1])
-        a, b = model.ends(q[ticks])
-        return a, b, np.diff(cum[ticks], axis=0)
+        return poses[0][:, ticks], poses[1][:, ticks], np.diff(cum[ticks], axis=0)
 
-    def _place(self, rng, start, goal, q, sweep: list, blocker: bool, *, check: bool = True) -> tuple[Obstacle, bool]:
+    def _place(
+        self, rng, start, goal, q, sweep: list, blocker: bool, *, check: bool = True, poses=None
+    ) -> tuple[Obstacle, bool]:
         """One obstacle: the first of a batch of candidates that passes (see :meth:`_draw_obstacles`).
 
         ``sweep``: a list holding :meth:`_sweep` of ``q`` once made (made here
@@ -298,14 +306,20 @@ class ArmTask(Task):
         spread = rng.uniform(size=count)
         if not check:
             return _obstacle(bool(is_box[0]), np.zeros(3), float(size[0])), False
-        poses = start + u[:, None] * (goal - start) if q is None else q[np.round(u * (len(q) - 1)).astype(int)]
-        a, b = model.segments(poses, inner=blocker)  # (C, K, 3)
-        rows = np.arange(count)
-        point = a[rows, k] + along[:, None] * (b[rows, k] - a[rows, k])
+        # the capsules (segment ends, coordinate first) at the candidates' instants and at both ends of the move
+        if q is None:  # no reference ticks: on the straight line (the candidate is not checked)
+            pa, pb = (np.moveaxis(e, -1, 0) for e in model.segments(start + u[:, None] * (goal - start), inner=blocker))
+            tick = np.arange(count)
+            inner_ends = [np.moveaxis(e, -1, 0) for e in model.segments(np.stack([start, goal]), inner=True)]
+        else:  # indexed from the segment ends of every tick
+            pa, pb = poses[2:] if blocker else poses[:2]
+            tick = np.round(u * (len(q) - 1)).astype(int)
+            inner_ends = [poses[2][:, [0, -1]], poses[3][:, [0, -1]]]
+        point = (pa[:, tick, k] + along * (pb[:, tick, k] - pa[:, tick, k])).T  # (C, 3)
         if blocker:
             # the blocker goes on the side of the capsule away from where the same point is at both ends
-            ea, eb = model.segments(np.stack([start, goal if q is None else q[-1]]), inner=True)
-            ends_point = ea[:, k] + along[None, :, None] * (eb[:, k] - ea[:, k])  # (2, C, 3)
+            ea, eb = inner_ends[0][:, :, k], inner_ends[1][:, :, k]  # (3, 2, C)
+            ends_point = (ea + along * (eb - ea)).transpose(1, 2, 0)  # (2, C, 3)
             away = point - ends_point.mean(axis=0)
             direction *= np.where((direction * away).sum(axis=1) < 0.0, -1.0, 1.0)[:, None]
             reach = size + model.inner_radius[k] - _DECISION_MARGIN - 0.005
@@ -324,11 +338,11 @@ class ArmTask(Task):
             inside = np.linalg.norm(center - point, axis=1) - size - model.inner_radius[k] <= -_DECISION_MARGIN
             todo = np.flatnonzero(inside)
             if todo.size:  # only these can pass: the outer capsules at both ends are checked for them alone
-                end_a, end_b = model.ends(q[[0, -1]])
+                end_a, end_b = poses[0][:, [0, -1]], poses[1][:, [0, -1]]
                 ends = model.clearance_bound_ends(end_a, end_b, candidates.subset(todo), 0.0)  # (2, K, C)
                 passed[todo] = ends.min(axis=(0, 1)) > 0.0
         if not sweep and not blocker:
-            sweep.append(self._sweep(q))
+            sweep.append(self._sweep(q, poses))
         for lo in range(0, 0 if blocker else count, _CHUNK):  # in chunks, up to the first that passes
             part = slice(lo, lo + _CHUNK)
             oa, ob, travel = sweep[0]
@@ -350,7 +364,9 @@ class ArmTask(Task):
         end = self._goal_configuration(start, goal) if self.goal_kind == "position" else goal
         return Scenario(start=start, goal=end, obstacles=obstacles, blocked=None, extra={"target": target})
 
-    def _classified(self, start, goal, obstacles, *, draft: Scenario | None = None, q=None) -> Scenario | None:
+    def _classified(
+        self, start, goal, obstacles, *, draft: Scenario | None = None, q=None, poses=None
+    ) -> Scenario | None:
         """The scenario with its straight move checked by the capsules (None when an end touches an obstacle).
 
         PyBullet is asked only for the arm's own contacts where the capsules
@@ -365,7 +381,7 @@ class ArmTask(Task):
         scenario.obstacles = obstacles
         scenario.extra["shapes"] = shapes
         if q is None:
-            q = self._reference_ticks(start, scenario.goal)
+            q, poses = self._reference_ticks(start, scenario.goal), None
         if q is None:
             scenario.line_clearance, scenario.blocked, scenario.extra["decided"] = (
                 np.zeros(len(obstacles)),
@@ -373,7 +389,9 @@ class ArmTask(Task):
                 False,
             )
             return scenario
-        verdict = self.geometry.classify(q, shapes, self.sim_of(obstacles), _DECISION_MARGIN)
+        verdict = self.geometry.classify(
+            q, shapes, self.sim_of(obstacles), _DECISION_MARGIN, ends=None if poses is None else poses[:2]
+        )
         scenario.line_clearance = np.minimum(verdict.clearance, CLEARANCE_CAP)
         scenario.line_fraction = verdict.tick / max(len(q) - 1, 1)
         scenario.blocked = verdict.state == "blocked"

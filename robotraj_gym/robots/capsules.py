@@ -112,6 +112,12 @@ SAFETY = 0.0005
 MAX_ERROR = 0.002
 
 _F = NDArray[np.float64]
+#: Below this many poses the capsules are placed by one batched product of tiny matrices, else per link.
+_FEW_POSES = 64
+#: Each interval :meth:`ArmCapsules.path_check` refines is cut into this many parts a round.
+_PIECES = 4
+#: From this many capsule segments on, :func:`_clearance3` takes one sphere at a time.
+_MANY_SEGMENTS = 1000
 
 
 # --------------------------------------------------------------- obstacles
@@ -220,15 +226,6 @@ def _dot(u: _F, v: _F) -> _F:
 
 def _clamp(x: _F, low: float | _F, high: float | _F) -> _F:
     out: _F = np.minimum(np.maximum(x, low), high)
-    return out
-
-
-def _point_segment3(p: _F, a: _F, d: _F) -> _F:
-    """Distance from points ``p`` to segments ``a + t d`` (t in [0, 1]); coordinate-first, broadcast."""
-    dd = _dot(d, d)
-    t = _clamp(_dot(p - a, d) / np.where(dd > 0.0, dd, 1.0), 0.0, 1.0)
-    diff = a + t * d - p
-    out: _F = np.sqrt(_dot(diff, diff))
     return out
 
 
@@ -349,9 +346,19 @@ def _clearance3(
     d = b - a
     spheres = np.flatnonzero(~obstacles.is_box)
     if spheres.size:
-        centers = obstacles.centers[spheres].T.reshape(3, *([1] * (a.ndim - 1)), spheres.size)
-        dist = _point_segment3(centers, a[..., None], d[..., None])
-        out[..., spheres] = dist - radius[:, None] - obstacles.sizes[spheres, 0]
+        # numpy's inner loops must run over the N K segments, not over the M obstacles (slow): few segments
+        # are laid out (3, spheres, segments), many are taken one sphere at a time
+        flat_a, flat_d = a.reshape(3, 1, -1), d.reshape(3, 1, -1)
+        dd = _dot(flat_d, flat_d)
+        inv = 1.0 / np.where(dd > 0.0, dd, 1.0)
+        reach = (radius + np.zeros(a.shape[1:])).reshape(1, -1)
+        groups = [spheres] if flat_a.shape[2] < _MANY_SEGMENTS else [spheres[i : i + 1] for i in range(spheres.size)]
+        for group in groups:
+            rel = obstacles.centers[group].T[:, :, None] - flat_a  # (3, S, X)
+            t = _clamp(_dot(rel, flat_d) * inv, 0.0, 1.0)
+            diff = t * flat_d - rel
+            dist = np.sqrt(_dot(diff, diff)) - reach - obstacles.sizes[group, :1]
+            out[..., group] = np.moveaxis(dist.reshape(group.size, *a.shape[1:]), 0, -1)
     boxes = np.flatnonzero(obstacles.is_box)
     if boxes.size:
         lead = a.shape[1:]
@@ -519,6 +526,20 @@ class PathCheck:
         floor: NDArray[np.bool_] = np.asarray((self.floor[:, floor_caps] <= 0.0).any(axis=1), dtype=bool)
         pair: NDArray[np.bool_] = np.asarray((self.pairs <= 0.0).any(axis=1), dtype=bool)
         return obstacle, floor, pair
+
+
+def _split_points(
+    a: NDArray[np.intp], b: NDArray[np.intp], wanted: NDArray[np.bool_], pieces: int
+) -> tuple[NDArray[np.intp], tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]]:
+    """The ticks that cut each interval ``(a, b)`` into up to ``pieces`` parts, and per tick its interval and ``wanted`` row.
+
+    Several cuts a round take fewer rounds (each round costs a fixed overhead) than halving.
+    """
+    cuts = a[:, None] + ((b - a)[:, None] * np.arange(1, pieces)[None, :]) // pieces  # (I, pieces - 1)
+    inside = (cuts > a[:, None]) & (cuts < b[:, None])
+    inside[:, 1:] &= cuts[:, 1:] != cuts[:, :-1]  # short intervals: each tick once
+    rows, _ = np.nonzero(inside)
+    return cuts[inside], (a[rows], b[rows], wanted[rows])
 
 
 def _lever_travel(joint_cum: _F, lever: _F, a: NDArray[np.intp], b: NDArray[np.intp]) -> _F:
@@ -996,20 +1017,22 @@ class ArmCapsules:
         stride: int = 16,
         stop: bool = False,
         stop_below: float | None = None,
+        ends: tuple[_F, _F] | None = None,
     ) -> PathCheck:
         """The outer capsules along the ticks ``qs (N, n)`` of a path, evaluated coarse to fine (see :class:`PathCheck`).
 
         Every ``stride``-th tick (and the last) is evaluated first. Between
         two evaluated ticks a and b a capsule moves at most ``T = travel(a,
         b)`` (``|q_i+1 - q_i| @ lever_arms`` summed), so every value in
-        between is at least ``(f_a + f_b - T) / 2``. An interval gets its
-        middle tick evaluated, until none does, when its bound reaches zero
+        between is at least ``(f_a + f_b - T) / 2``. An interval is cut in
+        quarters (its inner ticks evaluated), until none is, when its bound reaches zero
         before the first contact found (obstacles, the floor of
         ``floor_caps`` (default: the moving capsules), self pairs when
         ``pairs``), or falls more than ``tol`` below an obstacle's smallest
         value (below ``near``) or the deepest floor contact. ``stop``: end at the
         first evaluated contact; ``stop_below``: end as soon as an obstacle
-        is evaluated below it (a decision needs no more).
+        is evaluated below it (a decision needs no more). ``ends``: the outer
+        segment ends of every tick (:meth:`all_ends`), when already made.
         """
         flat = self._check_q(qs, "qs").reshape(-1, self.n_joints)
         near = positive("near", near)
@@ -1035,7 +1058,7 @@ class ArmCapsules:
         # the intervals the ticks of ``todo`` split and the self pairs to evaluate there (None: all, the first round)
         split: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]] | None = None
         while todo.size:
-            oa, ob = self._ends(flat[todo])
+            oa, ob = self._ends(flat[todo]) if ends is None else (ends[0][:, todo], ends[1][:, todo])
             if m:
                 outer[todo] = _clearance3(oa, ob, self.outer_radius, obstacles, limit)
                 best = np.minimum(best, outer[todo].min(axis=(0, 1)))
@@ -1080,8 +1103,7 @@ class ArmCapsules:
             if p_count:
                 pair_need = early[:, None] & (pair_values[a] + pair_values[b] - pair_travel(a, b) <= 0.0)
                 need |= pair_need.any(axis=1)
-            todo = (a[need] + b[need]) // 2
-            split = (a[need], b[need], pair_need[need])
+            todo, split = _split_points(a[need], b[need], pair_need[need], _PIECES)
         index = np.flatnonzero(evaluated)
         lower = best.copy()
         best_tick = np.zeros(m, dtype=np.intp)
@@ -1153,35 +1175,57 @@ class ArmCapsules:
             np.array(rk2s).reshape(-1, 3, 3),
             np.array(slots, dtype=np.intp),
         )
+        # homogeneous 4 x 4 forms: a revolute step is B0 + sin q B1 + (1 - cos q) B2 (translation in B0),
+        # a fixed one F; so the chain is one batched product per step
+        eye4 = np.eye(4)
+        homogeneous = np.zeros((3, len(slots), 4, 4))
+        self._fixed4: list[_F | None] = []
+        for _, _, index, local, t, _ in self._steps:
+            if index >= 0:
+                homogeneous[0, index] = eye4
+                homogeneous[0, index, :3, :3] = local
+                homogeneous[0, index, :3, 3] = t
+                homogeneous[1, index, :3, :3] = rks[index]
+                homogeneous[2, index, :3, :3] = rk2s[index]
+                self._fixed4.append(None)
+            else:
+                fixed = eye4.copy()
+                fixed[:3, :3], fixed[:3, 3] = local, t
+                self._fixed4.append(fixed)
+        self._homogeneous = homogeneous
+        self._capsule_frames = (self._capsule_link + 1).tolist()
+        self._link_capsules = [
+            (link + 1, np.flatnonzero(self._capsule_link == link)) for link in np.unique(self._capsule_link).tolist()
+        ]
+        self._homogeneous_points: dict[tuple[int, int], _F] = {}  # the ``_local4`` columns of _world_points, with 1s
 
     def _check_q(self, q: ArrayLike, name: str = "q") -> _F:
         return stack_of(name, q, self.n_joints, hint=f"one value per joint of {self.arm_name}")
 
-    def _frames(self, flat: _F) -> tuple[list[_F], list[_F]]:
-        """Link frames for checked configurations ``(N, n)``: per link (base first) the rotation
-        ``(N, 3, 3)`` and the origin ``(N, 3)``.
+    def _transforms(self, flat: _F) -> list[_F]:
+        """Homogeneous link transforms ``(N, 4, 4)`` (base first) for checked configurations ``(N, n)``.
 
-        Every revolute joint's ``A = R0 Rot(axis, q)`` is made in one batch,
-        then the chain ``R = R_parent A``, ``o = o_parent + R_parent t``.
+        Every revolute joint's ``[R0 Rot(axis, q) | t]`` is made in one batch (Rodrigues), then the
+        chain ``T = T_parent A`` is one batched matrix product per step.
         """
         n = flat.shape[0]
-        local, rk, rk2, slots = self._turns
-        q = flat[:, slots]
-        turns = local + np.sin(q)[:, :, None, None] * rk + (1.0 - np.cos(q))[:, :, None, None] * rk2  # (N, J, 3, 3)
-        rot: list[_F] = [np.eye(3) + np.zeros((n, 1, 1))] * (len(self._steps) + 1)
-        pos: list[_F] = [np.zeros((n, 3))] * (len(self._steps) + 1)
-        for i, p, index, fixed, t, _ in self._steps:
-            turn = fixed if index < 0 else turns[:, index]
-            if p == 0:  # the base frame is the world's
-                rot[i] = turn if index >= 0 else turn + np.zeros((n, 1, 1))
-                pos[i] = t + np.zeros((n, 1))
-            else:
-                parent = rot[p]
-                rot[i] = parent @ turn
-                pos[i] = pos[p] + parent @ t
+        q = flat[:, self._turns[3]]
+        b0, b1, b2 = self._homogeneous
+        turns = b0 + np.sin(q)[:, :, None, None] * b1 + (1.0 - np.cos(q))[:, :, None, None] * b2  # (N, J, 4, 4)
+        out: list[_F] = [np.broadcast_to(np.eye(4), (n, 4, 4))] * (len(self._steps) + 1)
+        for (i, p, index, _, _, _), fixed in zip(self._steps, self._fixed4, strict=True):
+            turn = turns[:, index] if fixed is None else fixed
+            out[i] = (turn + np.zeros((n, 1, 1))) if p == 0 else out[p] @ turn
         for i, slot in self._prismatic:
-            pos[i] = pos[i] + rot[i] @ self._steps[i - 1][5] * flat[:, slot, None]
-        return rot, pos
+            out[i] = out[i].copy()
+            out[i][:, :3, 3] += (out[i][:, :3, :3] @ self._steps[i - 1][5]) * flat[:, slot, None]
+        return out
+
+    def _frames(self, flat: _F) -> tuple[list[_F], list[_F]]:
+        """Link frames for checked configurations ``(N, n)``: per link (base first) the rotation
+        ``(N, 3, 3)`` and the origin ``(N, 3)``."""
+        transforms = self._transforms(flat)
+        return [t[:, :3, :3] for t in transforms], [t[:, :3, 3] for t in transforms]
 
     def link_frames(self, q: ArrayLike) -> tuple[_F, _F]:
         """World rotations ``(..., L + 1, 3, 3)`` and origins ``(..., L + 1, 3)`` of every link frame.
@@ -1195,23 +1239,39 @@ class ArmCapsules:
         lead = qs.shape[:-1]
         return rot.reshape((*lead, *rot.shape[1:])), pos.reshape((*lead, *pos.shape[1:]))
 
-    def _world_points(self, flat: _F, local: _F) -> _F:
-        """Points fixed in the capsules' links (``local (K, 3, E)``) in the world: ``(E, 3, N, K)`` at ``flat``."""
-        rot, pos = self._frames(flat)
-        links = (self._capsule_link + 1).tolist()
-        r = np.stack([rot[i] for i in links], axis=1)  # (N, K, 3, 3)
-        p = np.stack([pos[i] for i in links], axis=1)  # (N, K, 3)
-        out: _F = ((r @ local) + p[..., None]).transpose(3, 2, 0, 1)
+    def _world_points(self, flat: _F, cols: slice) -> _F:
+        """The points ``_local4[:, :, cols]`` (``E`` per capsule, fixed in its link) in the world: ``(E, 3, N, K)`` at ``flat``.
+
+        Contiguous (the kernels' inner loops then run over whole slabs). Many poses: one matrix
+        product per link for all of its capsules' points; few: one batched product of tiny matrices.
+        """
+        transforms = self._transforms(flat)
+        n = flat.shape[0]
+        local = self._homogeneous_points.get((cols.start, cols.stop))
+        if local is None:
+            points = self._local4[:, :, cols]  # (K, 3, E)
+            local = np.concatenate([points, np.ones((points.shape[0], 1, points.shape[2]))], axis=1)
+            self._homogeneous_points[(cols.start, cols.stop)] = local
+        e = local.shape[2]
+        if n < _FEW_POSES:
+            frames = np.stack([transforms[i] for i in self._capsule_frames], axis=1)[:, :, :3]  # (N, K, 3, 4)
+            out: _F = np.ascontiguousarray((frames @ local).transpose(3, 2, 0, 1))
+            return out
+        out = np.empty((e, 3, n, self.n_capsules))
+        for frame, caps in self._link_capsules:
+            block = local[caps].transpose(1, 0, 2).reshape(4, -1)  # (4, k E)
+            world = (transforms[frame][:, :3].reshape(-1, 4) @ block).reshape(n, 3, caps.size, e)
+            out[:, :, :, caps] = world.transpose(3, 1, 0, 2)
         return out
 
     def _ends(self, flat: _F, *, inner: bool = False) -> tuple[_F, _F]:
         """Segment ends ``a, b`` ``(3, N, K)`` (coordinate-first) of the outer or inner capsules at ``flat`` ``(N, n)``."""
-        ends = self._world_points(flat, self._local4[:, :, 2:] if inner else self._local4[:, :, :2])
+        ends = self._world_points(flat, slice(2, 4) if inner else slice(0, 2))
         return ends[0], ends[1]
 
     def _ends4(self, flat: _F) -> tuple[_F, _F, _F, _F]:
         """Outer and inner segment ends, ``(3, N, K)`` each, in one pass."""
-        ends = self._world_points(flat, self._local4)
+        ends = self._world_points(flat, slice(0, 4))
         return ends[0], ends[1], ends[2], ends[3]
 
     def segments(self, q: ArrayLike, *, inner: bool = False) -> tuple[_F, _F]:
@@ -1245,6 +1305,13 @@ class ArmCapsules:
     def ends(self, q: ArrayLike) -> tuple[_F, _F]:
         """Outer segment ends ``a, b`` ``(3, N, K)`` (coordinate first) at the configurations ``q (N, n)``."""
         return self._ends(self._check_q(q).reshape(-1, self.n_joints))
+
+    def all_ends(self, q: ArrayLike) -> tuple[_F, _F, _F, _F]:
+        """Outer and inner segment ends ``(3, N, K)`` each (coordinate first) at ``q (N, n)``, in one pass.
+
+        A path's poses placed once: :meth:`path_check` (``ends``) and other checks index them by tick.
+        """
+        return self._ends4(self._check_q(q).reshape(-1, self.n_joints))
 
     def clearance_bound(self, q: ArrayLike, obstacles: Obstacles, limit: float) -> _F:
         """``(N, K, M)``: the outer capsules' clearance at ``q (N, n)``, exact up to ``limit`` (m), a lower bound above."""
