@@ -45,16 +45,30 @@ def _add_figure(sub) -> None:
 def _release(args: argparse.Namespace) -> int:
     from .grading import AuthoringError, release  # lazy: nbformat and the course extra
 
+    def progress(name: str) -> None:
+        print(f"self-testing {name} ...", file=sys.stderr, flush=True)
+
     try:
-        status = release(args.solutions_dir, args.assignments_dir, check=args.check)
+        status = release(
+            args.solutions_dir,
+            args.assignments_dir,
+            check=args.check,
+            self_test_solutions=args.self_test,
+            seed=args.seed,
+            progress=progress,
+        )
     except (AuthoringError, FileNotFoundError) as exc:
         print(f"robotraj release: {exc}", file=sys.stderr)
         return 2
+    for test in status.refused:
+        print(f"robotraj release: not released: {test.explain()}", file=sys.stderr)
     if args.check:
         for path in status.stale:
             print(f"out of date: {path}")
         for path in status.extra:
             print(f"no solution for: {path}")
+        if status.refused:
+            return 2
         if status.stale or status.extra:
             print(f"run: robotraj release {args.solutions_dir} {args.assignments_dir}", file=sys.stderr)
             return 1
@@ -62,18 +76,32 @@ def _release(args: argparse.Namespace) -> int:
         return 0
     for path in status.written:
         print(f"wrote {path}")
-    if not status.written:
+    if not status.written and not status.refused:
         print(f"{args.assignments_dir} is already up to date")
     for path in status.extra:
         print(f"warning: {path} has no solution notebook", file=sys.stderr)
-    return 0
+    graded = [t for t in status.self_tests if t.max_score > 0]
+    if graded and not status.refused:
+        print(f"self-test: {len(graded)} solutions earn full marks against their own tests ({graded[0].isolation})")
+    return 2 if status.refused else 0
 
 
 def _add_release(sub) -> None:
-    p = sub.add_parser("release", help="write student notebooks (solutions stubbed, hidden tests removed)")
+    p = sub.add_parser(
+        "release",
+        help="self-test the solutions, then write student notebooks (solutions stubbed, hidden tests removed)",
+    )
     p.add_argument("solutions_dir", metavar="SOLUTIONS_DIR", help="folder of solution notebooks")
     p.add_argument("assignments_dir", metavar="ASSIGNMENTS_DIR", help="folder for the student notebooks")
     p.add_argument("--check", action="store_true", help="write nothing; exit 1 when ASSIGNMENTS_DIR is out of date")
+    p.add_argument(
+        "--self-test",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="grade each solution against its own tests first; refuse any without full marks "
+        "(default: on when writing, off with --check)",
+    )
+    p.add_argument("--seed", type=int, metavar="N", help="seed of the self-test's random test inputs (default: fresh)")
     p.set_defaults(handler=_release)
 
 
@@ -95,6 +123,10 @@ def _add_limit_options(p) -> None:
     p.add_argument("--memory-mb", type=int, metavar="MB", help="address-space limit of the kernel in MiB")
 
 
+def _points(value: float) -> str:
+    return f"{value:g} point" + ("" if value == 1 else "s")
+
+
 def _check(args: argparse.Namespace) -> int:
     from .grading import AuthoringError, check  # lazy: nbclient and the course extra
 
@@ -103,28 +135,55 @@ def _check(args: argparse.Namespace) -> int:
     except (AuthoringError, FileNotFoundError) as exc:
         print(f"robotraj check: {exc}", file=sys.stderr)
         return 2
-    for note in result.notes + [c["message"] for c in result.cells if c["status"] in ("timeout", "crashed")]:
+    for note in result.notes:
         print(f"note: {note}")
+    # Cells first: a failing import in cell 2 explains the NameErrors of every test below.
+    for cell in result.cells:
+        print(f"cell {cell['index'] + 1} ({cell['status']}): {cell['message']}")
+    failed = bool(result.notes or result.grader_errors)
     for q in result.questions:
         passed = sum(t.passed for t in q.tests)
-        print(
-            f"{q.id}: {passed}/{len(q.tests)} public tests passed ({q.points:g} of {sum(t.max_points for t in q.tests):g} points checked here)"
-        )
+        failed = failed or passed < len(q.tests)
+        if q.manual:  # nothing to test: the instructor scores it in review
+            print(f"{q.id}: written answer, graded by hand ({_points(q.max_points)})")
+            continue
+        if not q.tests:
+            print(f"{q.id}: not checked here (hidden tests only)")
+            continue
+        checked = sum(t.max_points for t in q.tests)
+        print(f"{q.id}: {passed}/{len(q.tests)} public tests passed, {q.points:g} / {checked:g} points")
         if q.forbidden:
             print(f"    0 points: {q.forbidden}")
         for t in q.tests:
             if not t.passed and not q.forbidden:
                 print(f"    {t.name}: {t.message}")
     print(f"public tests: {result.score:g} / {result.max_score:g} points")
+    for error in result.grader_errors:
+        print(f"grader error (tell your instructor): {error.splitlines()[0]}", file=sys.stderr)
     print("Hidden tests also count toward your grade: passing the public tests does not mean full marks.")
-    return 0
+    return 1 if failed else 0
 
 
 def _add_check(sub) -> None:
-    p = sub.add_parser("check", help="run a notebook and its public tests the way the grader does")
+    p = sub.add_parser(
+        "check",
+        help="run a notebook and its public tests the way the grader does (exit 1 when any fails)",
+        description="Run your notebook in a fresh kernel and its public tests the way the grader does. "
+        "Exit status: 0 when every public test passes, 1 otherwise, 2 when the notebook cannot be read.",
+    )
     p.add_argument("notebook", metavar="NOTEBOOK", help="your assignment notebook")
     _add_limit_options(p)
     p.set_defaults(handler=_check)
+
+
+def _late_policy(args: argparse.Namespace):
+    from .grading.gradebook import LatePolicy, parse_time  # lazy: the course kit
+
+    if args.deadline is None:
+        if args.late_penalty is not None:
+            raise ValueError("--late-penalty needs a --deadline")
+        return None
+    return LatePolicy(parse_time(args.deadline, "--deadline"), args.late_penalty or 0.0, args.late_cap)
 
 
 def _grade(args: argparse.Namespace) -> int:
@@ -132,6 +191,7 @@ def _grade(args: argparse.Namespace) -> int:
 
     try:
         solution = find_solution(args.assignment, args.solutions)
+        extra = {"file_regex": args.file_regex} if args.file_regex else {}
         run = grade(
             args.submissions,
             solution,
@@ -140,10 +200,16 @@ def _grade(args: argparse.Namespace) -> int:
             overrides=_limit_overrides(args),
             seed=args.seed,
             unsafe_sandbox=args.unsafe_sandbox,
+            roster=args.roster,
+            late=_late_policy(args),
+            timestamps=args.timestamps,
+            **extra,
         )
-    except (AuthoringError, FileNotFoundError, SandboxUnavailableError) as exc:
+    except (AuthoringError, FileNotFoundError, SandboxUnavailableError, ValueError) as exc:
         print(f"robotraj grade: {exc}", file=sys.stderr)
         return 2
+    for warning in run.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     if args.unsafe_sandbox:
         print(
             "warning: graded with --unsafe-sandbox: kernels were not isolated (recorded in every report)",
@@ -153,9 +219,14 @@ def _grade(args: argparse.Namespace) -> int:
     top = max((r["max_score"] for r in run.results), default=0)
     print(f"graded {len(scores)} notebooks (seed {run.seed}); mean {sum(scores) / len(scores):.2f} / {top:g}")
     print(f"wrote {Path(args.out) / 'grades.csv'} and a .json and .html per submission")
+    pending = sum(r.get("grade", {}).get("pending", 0) > 0 for r in run.results)
+    if pending:
+        print(f"{pending} submissions have written answers to review: robotraj review {args.out} --serve")
     for error in run.grader_errors:
         print(f"grader error: {error}", file=sys.stderr)
-    return 1 if run.grader_errors else 0
+    for wrong in run.wrong_assignment:
+        print(f"error: {wrong}", file=sys.stderr)
+    return 1 if run.grader_errors or run.wrong_assignment else 0
 
 
 def _add_grade(sub) -> None:
@@ -183,13 +254,99 @@ def _add_grade(sub) -> None:
         action="store_true",
         help="grade even where bubblewrap cannot isolate the kernels (weaker local sandbox; recorded in every report)",
     )
+    p.add_argument("--roster", metavar="CSV", help="students: a CSV with student_id, name (and email, section, ...)")
+    p.add_argument(
+        "--file-regex",
+        metavar="REGEX",
+        help="finds the student of a submission: searched in its path, with a group (?P<student_id>...) "
+        "(default: the file name without .ipynb)",
+    )
+    p.add_argument("--deadline", metavar="TIME", help="ISO 8601, e.g. 2025-03-14T23:59 (local time unless +HH:MM)")
+    p.add_argument(
+        "--late-penalty",
+        type=float,
+        metavar="F",
+        help="fraction of the points earned lost per started day after --deadline (e.g. 0.1)",
+    )
+    p.add_argument(
+        "--late-cap", type=float, default=1.0, metavar="F", help="largest fraction a late penalty takes (default 1)"
+    )
+    p.add_argument(
+        "--timestamps",
+        metavar="CSV",
+        help="submission times: a CSV with submission (file name) and timestamp (default: file modification times)",
+    )
     _add_limit_options(p)
     p.set_defaults(handler=_grade)
 
 
+def _review(args: argparse.Namespace) -> int:
+    from .grading import gradebook, review  # lazy: the course kit (Flask only with --serve)
+
+    try:
+        if args.serve:
+            review.serve(args.grades_dir, port=args.port)
+            return 0
+        if args.submission is None or args.question is None or (args.points is None) == (not args.clear):
+            print(
+                "robotraj review: give --serve, or --submission, --question and --points P (or --clear)",
+                file=sys.stderr,
+            )
+            return 2
+        state = review.record(
+            args.grades_dir, args.submission, args.question, None if args.clear else args.points, args.comment
+        )
+    except (gradebook.GradebookError, ValueError) as exc:
+        print(f"robotraj review: {exc}", file=sys.stderr)
+        return 2
+    print(f"{state['reviewed']} of {state['total']} written answers reviewed")
+    return 0
+
+
+def _add_review(sub) -> None:
+    p = sub.add_parser("review", help="score written answers (scriptable, or --serve a local review page)")
+    p.add_argument("grades_dir", metavar="GRADES_DIR", help="the --out folder of robotraj grade")
+    p.add_argument("--serve", action="store_true", help="serve the review page on 127.0.0.1")
+    p.add_argument("--port", type=int, default=8765, help="port of the review page (default 8765)")
+    p.add_argument("--submission", metavar="NAME", help="the submission (its name in grades.csv)")
+    p.add_argument("--question", metavar="Q", help="the written question's id")
+    p.add_argument("--points", type=float, metavar="P", help="its score, 0 to the question's points")
+    p.add_argument("--comment", metavar="TEXT", help="a comment for the student (kept when omitted)")
+    p.add_argument("--clear", action="store_true", help="remove the score (the answer is pending again)")
+    p.set_defaults(handler=_review)
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .grading import gradebook  # lazy: the course kit
+
+    try:
+        path = gradebook.export(
+            args.grades_dir, args.format, args.out, title=args.title, allow_pending=args.allow_pending
+        )
+    except (gradebook.GradebookError, ValueError) as exc:
+        print(f"robotraj export: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {path}")
+    return 0
+
+
+def _add_export(sub) -> None:
+    p = sub.add_parser("export", help="write grades as an upload file for Canvas, Moodle or a plain CSV")
+    p.add_argument("grades_dir", metavar="GRADES_DIR", help="the --out folder of robotraj grade")
+    p.add_argument("--format", required=True, choices=("canvas", "moodle", "csv"))
+    p.add_argument("--out", metavar="FILE", help="where to write (default GRADES_DIR/export-FORMAT.csv)")
+    p.add_argument("--title", help="the assignment's name in the LMS gradebook (default: the assignment's name)")
+    p.add_argument(
+        "--allow-pending", action="store_true", help="export even while written answers are not reviewed yet"
+    )
+    p.set_defaults(handler=_export)
+
+
 # The demo names, known without importing the simulator (so that commands
 # that must work without PyBullet, such as grading, never load it).
-_DEMOS = ("example-7.1", "agent")
+_DEMOS = ("example-7.1", "agent", "via-points", "cartesian-hazards", "servo-period")
+# The demos that write a GIF for slides (robotraj_gym.apps.slides): the lecture widgets moved step by step.
+_SLIDE_DEMOS = ("via-points", "cartesian-hazards", "servo-period")
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -202,6 +359,8 @@ def _demo(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
+    if args.name in _SLIDE_DEMOS:
+        return _slide_demo(args)
     try:
         if args.name == "agent":
             if not args.model:
@@ -231,12 +390,25 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _slide_demo(args: argparse.Namespace) -> int:
+    if args.gui:
+        print(f"robotraj demo: {args.name} writes a GIF for slides; it has no --gui", file=sys.stderr)
+        return 2
+    from .apps.slides import run_slide  # lazy: ipywidgets, matplotlib and, for servo-period, PyBullet
+
+    gif = Path(args.gif) if args.gif else Path("figures") / f"demo-{args.name}.gif"
+    out = Path(args.out) if args.out else Path("figures") / f"demo-{args.name}.png"
+    run_slide(args.name, gif=gif, out=out)
+    return 0
+
+
 def _add_demo(sub) -> None:
     p = sub.add_parser("demo", help="run a demo on a simulated arm (headless; --gui opens PyBullet's window)")
     p.add_argument(
         "name",
         choices=_DEMOS,
-        help="example-7.1: the chapter's example on the 2R arm; agent: a trained policy against the straight move",
+        help="example-7.1: the chapter's example on the 2R arm; agent: a trained policy against the straight move; "
+        "via-points, cartesian-hazards, servo-period: GIFs for slides (default figures/demo-NAME.gif)",
     )
     p.add_argument("--out", help="figure to write (default figures/demo-NAME.png)")
     p.add_argument("--gif", help="also write a GIF of the run(s) to this path")
@@ -350,7 +522,17 @@ def _add_evaluate(sub) -> None:
     p.set_defaults(handler=_evaluate)
 
 
-_COMMANDS = (_add_figure, _add_release, _add_check, _add_grade, _add_demo, _add_train, _add_evaluate)
+_COMMANDS = (
+    _add_figure,
+    _add_release,
+    _add_check,
+    _add_grade,
+    _add_review,
+    _add_export,
+    _add_demo,
+    _add_train,
+    _add_evaluate,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -21,6 +21,7 @@ from conftest import grade_sandbox_options
 from robotraj_gym import cli
 from robotraj_gym.grading import Limits, grade, load_assignment
 from robotraj_gym.grading.authoring import BEGIN, END, cell_meta
+from robotraj_gym.grading.gradebook import MANIFEST
 from robotraj_gym.grading.releaser import release, release_bytes
 
 pytestmark = pytest.mark.slow  # grades batches of notebooks in kernels
@@ -48,7 +49,8 @@ def graded(tmp_path_factory):
     out = tmp_path_factory.mktemp("graded")
     submissions = [*sorted(SUBMISSIONS.glob("*.ipynb")), SOLUTION]
     run = grade(submissions, SOLUTION, out, jobs=2, limits=LIMITS, progress=False, **grade_sandbox_options())
-    reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
+    # every KEY.json report, not the run's manifest
+    reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json") if p.name != MANIFEST}
     return run, out, reports
 
 
@@ -199,7 +201,9 @@ def test_grades_csv_is_the_graders_own(graded):
     with open(out / "grades.csv", newline="") as f:
         rows = list(csv.reader(f))
     assert rows[0] == ["submission", *QUESTIONS, "total"]
-    table = {row[0]: row for row in rows[1:]}
+    # the first row is the maximum of every column (what an LMS import needs), then one row per submission
+    assert rows[1][0] == "max_points" and float(rows[1][-1]) == max(r["max_score"] for r in run.results)
+    table = {row[0]: row for row in rows[2:]}
     assert set(table) == {r["key"] for r in run.results}
     for r in run.results:
         assert float(table[r["key"]][-1]) == r["score"]
@@ -278,7 +282,8 @@ def test_reading_the_solutions_is_blocked(graded, monkeypatch):
 
 # --- smaller pieces ------------------------------------------------------------------------
 def test_check_runs_public_tests_only(capsys):
-    assert cli.main(["check", str(SUBMISSIONS / "partial.ipynb"), "--cell-timeout", "10"]) == 0
+    # a public test fails, so the student's check says so in its exit status
+    assert cli.main(["check", str(SUBMISSIONS / "partial.ipynb"), "--cell-timeout", "10"]) == 1
     out = capsys.readouterr().out
     assert "example_7_1_tb: 0/1 public tests passed" in out
     assert "blend_time: 2/2 public tests passed" in out

@@ -18,6 +18,7 @@ import pytest
 
 from robotraj_gym.grading import Limits, _kernel_rpc, forbid, grade, load_assignment
 from robotraj_gym.grading.authoring import is_test_cell
+from robotraj_gym.grading.gradebook import MANIFEST
 from robotraj_gym.grading.static import forbid_reasons
 
 FIXTURES = Path(__file__).parent / "fixtures" / "grading"
@@ -65,7 +66,8 @@ def graded(tmp_path_factory):
     )
     out = tmp_path_factory.mktemp("out")
     run = grade([*paths, correct], SOLUTION, out, jobs=2, limits=LIMITS, progress=False)
-    reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
+    # every KEY.json report, not the run's manifest
+    reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json") if p.name != MANIFEST}
     return {r["key"]: r for r in run.results}, reports
 
 

@@ -34,6 +34,7 @@ import pytest
 from robotraj_gym import cli
 from robotraj_gym.grading import Limits, load_assignment
 from robotraj_gym.grading.feedback import feedback_html
+from robotraj_gym.grading.gradebook import MANIFEST
 from robotraj_gym.grading.runner import QuestionResult, SubmissionResult, grade_notebook
 from robotraj_gym.grading.runner import TestResult as _TestResult
 
@@ -270,7 +271,8 @@ def scene_run(tmp_path_factory):
             "clone": _tree(scene.clone),
         }
         out = scene.course / "out"
-        reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json")}
+        # every KEY.json report, not the run's manifest
+        reports = {p.stem: json.loads(p.read_text()) for p in out.glob("*.json") if p.name != MANIFEST}
         print(f"\nscene graded in {seconds:.1f} s; grading workers' peak RSS {watch.worker_peak_kib / 1024:.0f} MiB")
         yield dict(
             scene=scene,

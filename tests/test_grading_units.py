@@ -190,7 +190,8 @@ def test_a_test_bug_is_the_graders_error_and_a_raised_runtime_error_the_tests():
     assert fraction == 0 and message.startswith("test bug:") and error and "cannot send" in error
     other = TestSpec(name="other", points=1, func=raises_runtime_error, params=("student",))
     fraction, message, error = runner._run_test(other, student, None)
-    assert fraction == 0 and error is None and "the test raised RuntimeError" in message
+    # anything but an assertion failure is the test's own fault: a grader error, not the student's 0
+    assert fraction == 0 and error and "raised RuntimeError" in error and message.startswith("grader error")
 
 
 def test_prints_while_answering_are_discarded(capsys):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from robotraj_gym.apps.sim_demo import DEMOS, figure_7_10_runs
-from robotraj_gym.cli import _DEMOS, main
+from robotraj_gym.cli import _DEMOS, _SLIDE_DEMOS, main
 from robotraj_gym.planning import lspb
 from robotraj_gym.sim import Camera, Simulator
 from robotraj_gym.sim.render import project
@@ -73,7 +73,11 @@ def test_the_demo_command_refuses_the_gui_without_a_display(tmp_path, monkeypatc
 
 
 def test_the_cli_knows_every_demo_without_importing_the_simulator():
-    assert set(_DEMOS) == set(DEMOS) | {"agent"}  # the agent demo is apps.agent_demo (it needs a trained model)
+    from robotraj_gym.apps.slides import SLIDES
+
+    # the agent demo is apps.agent_demo (it needs a trained model); the slide GIFs are apps.slides
+    assert set(_DEMOS) == set(DEMOS) | {"agent"} | set(SLIDES)
+    assert set(_SLIDE_DEMOS) == set(SLIDES)
 
 
 def test_figure_7_10_runs_collide_straight_and_clear_with_via_points():

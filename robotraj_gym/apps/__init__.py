@@ -8,7 +8,10 @@
 * :mod:`~robotraj_gym.apps.agent_demo`: ``robotraj demo agent``, a trained
   policy against the straight move;
 * :mod:`~robotraj_gym.apps.training`: ``robotraj train``, training plus its
-  learning-curve PNG.
+  learning-curve PNG;
+* :mod:`~robotraj_gym.apps.slides`: ``robotraj demo via-points``,
+  ``cartesian-hazards`` and ``servo-period``, GIFs for slides drawn by the
+  lecture widgets (:mod:`robotraj_gym.widgets`).
 
 Only this layer and the CLI combine the simulator, the envs, the agents and
 matplotlib; nothing below imports it. Import the module you need (this

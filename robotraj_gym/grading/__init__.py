@@ -13,9 +13,12 @@ from typing import TYPE_CHECKING
 
 __all__ = [
     "AuthoringError",
+    "GradebookError",
+    "LatePolicy",
     "Limits",
     "SandboxUnavailableError",
     "check",
+    "export",
     "find_solution",
     "grade",
     "load_assignment",
@@ -33,11 +36,15 @@ _LAZY = {
     "grade": "batch",
     "check": "batch",
     "SandboxUnavailableError": "isolation",
+    "GradebookError": "gradebook",
+    "LatePolicy": "gradebook",
+    "export": "gradebook",
 }
 
 if TYPE_CHECKING:  # pragma: no cover
     from .authoring import AuthoringError, find_solution, load_assignment
     from .batch import check, grade
+    from .gradebook import GradebookError, LatePolicy, export
     from .isolation import SandboxUnavailableError
     from .kernel import Limits
     from .releaser import release, student_notebook

@@ -238,12 +238,28 @@ def _decode(value):
     return value
 
 
+def _open_figures():
+    """Numbers of the open pyplot figures (none when pyplot was never imported)."""
+    pyplot = __import__("sys").modules.get("matplotlib.pyplot")
+    return set(pyplot.get_fignums()) if pyplot is not None else set()
+
+
+def _returned_none(name, drew):
+    """Why a figure function that returned None earns nothing, and what to change."""
+    if drew:
+        hint = "it drew a figure but did not return it: end it with `return fig`"
+    else:
+        hint = (
+            "if it calls plt.show(), that shows the figure and closes it (in Jupyter): "
+            "return the figure instead (`return fig`) and let the notebook show it"
+        )
+    return name + " returned None, not a matplotlib Figure; " + hint
+
+
 def _figure_data(value):
-    """Axes and line data of a matplotlib Figure or Axes (None: the current figure)."""
+    """Axes and line data of a matplotlib Figure or Axes (the one a function returned or a variable holds)."""
     import matplotlib.pyplot as plt  # lazy: only figure requests need matplotlib
 
-    if value is None:
-        value = plt.gcf()
     if getattr(value, "get_axes", None) is not None and getattr(value, "get_lines", None) is None:
         fig, axes = value, value.get_axes()
     elif getattr(value, "get_lines", None) is not None:
@@ -312,12 +328,22 @@ def _evaluate(namespace, request):
     if kind == "value":
         return target
     if kind == "figure":
+        # One rule: the Figure (or an Axes of it) the function returns, or the variable holds;
+        # never whatever figure happens to be current.
         if (
             callable(target)
             and getattr(target, "get_axes", None) is None
             and getattr(target, "get_lines", None) is None
         ):
+            before = _open_figures()
             target = target(*args, **kwargs)
+            if target is None:
+                left_open = _open_figures() - before
+                for number in left_open:  # not graded: do not keep them open either
+                    __import__("sys").modules["matplotlib.pyplot"].close(number)
+                raise _NotPlain(_returned_none(request["name"], bool(left_open)))
+        elif target is None:
+            raise _NotPlain(request["name"] + " is None, not a matplotlib Figure")
         return _figure_data(target)
     if not callable(target):
         raise _NotPlain(request["name"] + " is a " + _type_name(target) + ", not a function")

@@ -17,7 +17,6 @@ local sandbox.
 from __future__ import annotations
 
 import asyncio
-import csv
 import ctypes
 import dataclasses
 import functools
@@ -33,11 +32,11 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import isolation
-from .authoring import load_assignment, load_assignment_lenient
+from . import gradebook, isolation
+from .authoring import Assignment, collect_tests, load_assignment, load_assignment_lenient
 from .kernel import Limits
 from .rundir import RunFolder
-from .runner import SubmissionResult, grade_notebook
+from .runner import QuestionResult, SubmissionResult, TestResult, grade_notebook, read_submission
 
 
 @dataclass
@@ -46,9 +45,16 @@ class GradeRun:
     seed: int
     results: list[dict]  # per submission: key, score, max_score, per-question points, grader_errors
 
+    warnings: list[str] = dataclasses.field(default_factory=list)  # roster and timestamp problems
+
     @property
     def grader_errors(self) -> list[str]:
         return [f"{r['key']}: {e}" for r in self.results for e in r["grader_errors"]]
+
+    @property
+    def wrong_assignment(self) -> list[str]:
+        """Submissions that are notebooks of another assignment (not graded), with what they are."""
+        return [f"{r['key']}: {r['wrong_assignment']}" for r in self.results if r.get("wrong_assignment")]
 
 
 def find_submissions(paths: list[str | Path]) -> list[Path]:
@@ -86,8 +92,10 @@ def submission_keys(paths: list[Path]) -> list[str]:
     return [f"{i:04d}_{key(p, 1)}" for i, p in enumerate(paths)]
 
 
-def _summary(result: SubmissionResult) -> dict:
-    return {
+def _summary(result: SubmissionResult, report: dict | None = None) -> dict:
+    """What ``grade`` returns per submission: ``score``/``max_score`` are the automatic points
+    (the tests'); ``grade`` adds the written answers, the pending points and the late penalty."""
+    summary = {
         "key": result.key,
         "submission": result.submission,
         "score": result.score,
@@ -96,6 +104,68 @@ def _summary(result: SubmissionResult) -> dict:
         "grader_errors": list(result.grader_errors),
         "seconds": result.seconds,
     }
+    if report is not None:
+        summary["grade"] = report["grade"]
+        if report.get("wrong_assignment"):
+            summary["wrong_assignment"] = report["wrong_assignment"]
+    return summary
+
+
+def other_assignment(nb, assignment: Assignment) -> str | None:
+    """Why a submission is a notebook of another assignment, or None.
+
+    A released notebook names its assignment in its metadata; without that,
+    a notebook whose cells all declare questions this assignment does not
+    have is another assignment's too.
+    """
+    meta = nb.get("metadata", {}).get("robotraj") if isinstance(nb.get("metadata"), dict) else None
+    named = meta.get("assignment") if isinstance(meta, dict) else None
+    if isinstance(named, str) and named and named != assignment.name:
+        return f"this notebook is assignment {named!r}, not {assignment.name!r}: not graded"
+    ours = {q.id for q in assignment.questions}
+    declared = set()
+    for cell in nb.get("cells", []):
+        cmeta = cell.get("metadata", {}).get("robotraj") if isinstance(cell, dict) else None
+        if isinstance(cmeta, dict) and isinstance(cmeta.get("question"), str):
+            declared.add(cmeta["question"])
+    if declared and not declared & ours:
+        shown = ", ".join(sorted(declared)[:5])
+        return f"no cell of this notebook belongs to a question of {assignment.name!r} (it has {shown}): not graded"
+    return None
+
+
+def _not_graded(assignment: Assignment, submission: Path, key: str, seed: int, why: str) -> SubmissionResult:
+    """The report of a submission that is not graded (another assignment): every test 0, with the reason."""
+    result = SubmissionResult(str(submission), key, assignment.name, seed, 0.0)
+    for q in assignment.questions:
+        qr = QuestionResult(q.id, q.title, q.points, manual=q.manual)
+        qr.tests = [TestResult(s.name, tc.visibility, s.points, message=why) for tc, s in collect_tests(q)]
+        result.max_score += sum(t.max_points for t in qr.tests)
+        result.questions.append(qr)
+    result.notes.append(why)
+    return result
+
+
+def _run_or_refuse(assignment, submission: Path, key: str, seed: int, limits: dict, private, run_root):
+    """Grade ``submission`` in a kernel, unless it is a notebook of another assignment."""
+    try:
+        why = other_assignment(read_submission(submission), assignment)
+    except Exception:
+        why = None  # unreadable: grade_notebook reports that
+    if why is not None:
+        return _not_graded(assignment, submission, key, seed, why), None, why
+    result, executed = asyncio.run(
+        grade_notebook(
+            assignment,
+            submission,
+            key=key,
+            seed=seed,
+            limits=Limits(**limits),
+            run_root=Path(run_root),
+            private=[Path(p) for p in private],
+        )
+    )
+    return result, executed, None
 
 
 @functools.lru_cache(maxsize=8)
@@ -114,22 +184,19 @@ def grade_one(
     run_root: str,
     write_html: bool = True,
     unsafe_sandbox: bool = False,
+    context: dict | None = None,
 ) -> dict:
-    """Grade one submission and write its JSON and HTML (runs in a worker process)."""
-    from .feedback import feedback_html  # lazy: nbconvert is heavy, and only pages need it
+    """Grade one submission and write its JSON and HTML (runs in a worker process).
 
+    ``context`` carries what the run knows about this submission: the
+    manifest's ``questions``, the ``student`` (roster), the ``late`` entry and
+    the ``reviews`` of its written answers, merged into the report.
+    """
+    from .feedback import render_feedback, student_cells  # lazy: nbconvert is heavy, and only pages need it
+
+    context = context or {}
     assignment = _cached_assignment(solution, Path(solution).stat().st_mtime_ns)
-    result, executed = asyncio.run(
-        grade_notebook(
-            assignment,
-            Path(submission),
-            key=key,
-            seed=seed,
-            limits=Limits(**limits),
-            run_root=Path(run_root),
-            private=[Path(p) for p in private],
-        )
-    )
+    result, executed, wrong = _run_or_refuse(assignment, Path(submission), key, seed, limits, private, run_root)
     out = Path(out_dir)
     if unsafe_sandbox:
         result.isolation = dict(
@@ -140,13 +207,21 @@ def grade_one(
         )
     data = result.to_dict()
     data["limits"] = limits
-    (out / f"{key}.json").write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
+    data["student"] = context.get("student")
+    data["wrong_assignment"] = wrong
+    questions = context.get("questions") or gradebook.question_entries(assignment)
+    gradebook.merge(data, questions, context.get("reviews") or {}, context.get("late"))
+    cells = student_cells(executed, data["cells"])
+    # Kept for re-rendering the page after a review (the cells are already sanitised, and JSON-safe).
+    gradebook.write_json(out / gradebook.CELLS_DIR / f"{key}.json", cells)
     if write_html:
         try:
-            (out / f"{key}.html").write_text(feedback_html(result, executed))
+            gradebook.write_atomic(out / f"{key}.html", render_feedback(data, cells))
         except Exception as exc:
             result.grader_errors.append(f"feedback HTML failed: {type(exc).__name__}: {exc}")
-    return _summary(result)
+            data["grader_errors"] = list(result.grader_errors)
+    gradebook.write_json(out / f"{key}.json", data)
+    return _summary(result, data)
 
 
 def _safe_grade_one(*args) -> dict:
@@ -255,14 +330,6 @@ def _worker_main() -> None:
         out.flush()
 
 
-def write_grades_csv(path: Path, question_ids: list[str], results: list[dict]) -> None:
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["submission", *question_ids, "total"])
-        for r in sorted(results, key=lambda r: r["key"]):
-            writer.writerow([r["key"], *(f"{r['questions'].get(q, 0.0):g}" for q in question_ids), f"{r['score']:g}"])
-
-
 def grade(
     submissions: list[str | Path],
     solution: str | Path,
@@ -275,8 +342,18 @@ def grade(
     progress: bool = True,
     write_html: bool = True,
     unsafe_sandbox: bool = False,
+    roster: str | Path | None = None,
+    file_regex: str = gradebook.DEFAULT_FILE_REGEX,
+    late: gradebook.LatePolicy | None = None,
+    timestamps: str | Path | None = None,
 ) -> GradeRun:
     """Grade every submission against one solution notebook.
+
+    ``roster`` (a CSV with ``student_id``, ``name``, ...) names the student
+    of each submission, found with ``file_regex`` (a named group
+    ``student_id``, searched in the path); ``late`` applies a late policy
+    to the submission times (``timestamps``, a CSV, else the files' mtimes).
+    Reviews already in ``OUT/review.json`` are kept and merged.
 
     The kernels' limits are ``limits`` (default :class:`Limits`), then the
     solution notebook's ``robotraj.limits``, then ``overrides`` (what the
@@ -302,10 +379,23 @@ def grade(
     out.mkdir(parents=True, exist_ok=True)
     seed = secrets.randbits(63) if seed is None else int(seed)
     private = [str(solution.parent), str(out.resolve()), *(str(p.resolve()) for p in paths)]
+    manifest, contexts = _gradebook_context(assignment, paths, keys, out, seed, roster, file_regex, late, timestamps)
     run_folder = RunFolder()
     run_root = run_folder.path
     tasks = [
-        (str(solution), str(p), k, str(out), seed, limits.to_dict(), private, str(run_root), write_html, unsafe_sandbox)
+        (
+            str(solution),
+            str(p),
+            k,
+            str(out),
+            seed,
+            limits.to_dict(),
+            private,
+            str(run_root),
+            write_html,
+            unsafe_sandbox,
+            contexts[k],
+        )
         for p, k in zip(paths, keys, strict=True)
     ]
     results: list[dict] = []
@@ -324,9 +414,51 @@ def grade(
     finally:
         bar.close()
         run_folder.close()
-    # Written last, so nothing a kernel might have left in OUT survives under this name.
-    write_grades_csv(out / "grades.csv", [q.id for q in assignment.questions], results)
-    return GradeRun(out, seed, sorted(results, key=lambda r: r["key"]))
+    # Written last, so nothing a kernel might have left in OUT survives under these names.
+    manifest.save(out)
+    reports = gradebook.load_reports(out, manifest)
+    for r in results:  # a submission whose worker failed has no report: a row of zeros
+        if r["key"] not in reports or reports[r["key"]].get("seed") != seed:
+            reports[r["key"]] = {"key": r["key"], "score": 0.0, "questions": []}
+    gradebook.write_grades_csv(out, manifest, reports)
+    return GradeRun(out, seed, sorted(results, key=lambda r: r["key"]), manifest.warnings)
+
+
+def _gradebook_context(assignment, paths, keys, out: Path, seed: int, roster, file_regex, late, timestamps):
+    """The run's manifest, and per submission what its report needs: student, late entry, reviews."""
+    from .review import load_reviews  # the review file; imports no web framework
+
+    students: dict[str, dict | None] = dict.fromkeys(keys)
+    warnings: list[str] = []
+    roster_rows = None
+    if roster is not None:
+        table = gradebook.load_roster(roster)
+        roster_rows = list(table.values())
+        students, warnings = gradebook.identify(paths, keys, table, file_regex)
+    times = {}
+    if late is not None or timestamps is not None:
+        given = gradebook.read_timestamps(timestamps) if timestamps is not None else None
+        times = gradebook.submission_times(paths, keys, given)
+    manifest = gradebook.Manifest(
+        assignment=assignment.name,
+        questions=gradebook.question_entries(assignment),
+        keys=list(keys),
+        seed=seed,
+        late=late.to_dict() if late is not None else None,
+        roster=roster_rows,
+        warnings=warnings,
+    )
+    reviews = load_reviews(out)
+    contexts = {
+        k: {
+            "questions": manifest.questions,
+            "student": students.get(k),
+            "late": gradebook.late_entry(late, times.get(k)),
+            "reviews": reviews.get(k, {}),
+        }
+        for k in keys
+    }
+    return manifest, contexts
 
 
 def check(

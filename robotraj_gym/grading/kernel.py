@@ -29,6 +29,7 @@ import functools
 import json
 import math
 import os
+import re
 import secrets
 import shutil
 import sys
@@ -57,6 +58,20 @@ _RPC_SOURCE = (_HERE / "_kernel_rpc.py").read_text()
 _SPEC_NAME = "robotraj-sandbox"
 _TIMEOUT_ENAME = "GraderTimeout"
 _KEPT_MIMETYPES = ("text/plain", "image/png", "image/jpeg")
+_ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+_CELL_LINE = re.compile(r"Cell In\[\d*\], line (\d+)")
+
+
+def _error_line(traceback: Any) -> str:
+    """`` (line N)`` of the cell's own line that raised, from IPython's traceback (the first frame in a cell)."""
+    if not isinstance(traceback, list):
+        return ""
+    for frame in traceback[:50]:
+        if isinstance(frame, str):
+            found = _CELL_LINE.search(_ANSI.sub("", frame[:2000]))
+            if found:
+                return f" (line {found.group(1)})"
+    return ""
 
 
 @dataclass
@@ -627,7 +642,8 @@ class SandboxKernel:
             return CellOutcome(index, "timeout", f"stopped after {limit} (the cell time limit)")
         self.history.append(cell.source)
         if content.get("status") == "error":
-            return CellOutcome(index, "error", f"{content.get('ename', 'Error')}: {content.get('evalue', '')}"[:500])
+            error = f"{content.get('ename', 'Error')}: {content.get('evalue', '')}"[:500]
+            return CellOutcome(index, "error", error + _error_line(content.get("traceback")))
         return CellOutcome(index, "ok")
 
     async def _responsive(self, wait: float = 3.0) -> bool:

@@ -40,6 +40,8 @@ class TestResult:
     passed: bool = False
     message: str = ""
     seconds: float = 0.0
+    #: The test itself failed (an exception other than an assertion): the instructor's error, not the student's.
+    grader_error: bool = False
 
 
 @dataclass
@@ -50,6 +52,8 @@ class QuestionResult:
     points: float = 0.0
     forbidden: str | None = None
     tests: list[TestResult] = field(default_factory=list)
+    #: A written answer: no tests here, its points come from review (``gradebook.merge`` fills them in).
+    manual: bool = False
 
 
 @dataclass
@@ -137,8 +141,34 @@ def _short(text: str, limit: int = 600) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+#: What a student reads when a test of the instructor's crashed.
+GRADER_ERROR_MESSAGE = (
+    "grader error: the test itself failed ({what}), so it could not judge your answer; "
+    "this is the grader's mistake, not yours, and your instructor has been told"
+)
+
+
+def test_failure(spec: TestSpec, exc: BaseException) -> str:
+    """Where and how a test crashed: its name, the exception, the test's own line and the traceback."""
+    tb = exc.__traceback__.tb_next if exc.__traceback__ is not None else None  # from the test's frame on
+    own = [f for f in traceback.extract_tb(tb) if f.filename.startswith(("<tests of ", "<test setup"))]
+    where = ""
+    if own:
+        last = own[-1]
+        where = f" at {last.filename.strip('<>')}, line {last.lineno}" + (f": {last.line}" if last.line else "")
+    trace = "".join(traceback.format_exception(type(exc), exc, tb))
+    return f"test {spec.name} raised {type(exc).__name__}: {exc}{where}\n{trace.rstrip()}"
+
+
 def _run_test(spec: TestSpec, student: Student, rng: np.random.Generator) -> tuple[float, str, str | None]:
-    """(fraction earned, message, grader error or None) for one test call."""
+    """(fraction earned, message, grader error or None) for one test call.
+
+    An AssertionError, or a request the student's kernel could not answer
+    (StudentError), fails the test: that is the student's answer. Anything
+    else the test raises (a NameError from a helper it cannot see, an
+    IndexError on data it did not check) is a bug of the test: a grader
+    error, with the traceback, never counted as the student's failure.
+    """
     kwargs = {"student": student, "rng": rng}
     try:
         outcome = spec.func(**{p: kwargs[p] for p in spec.params})
@@ -149,7 +179,7 @@ def _run_test(spec: TestSpec, student: Student, rng: np.random.Generator) -> tup
     except TestBugError as exc:
         return 0.0, str(exc), f"test {spec.name}: {exc}"
     except Exception as exc:
-        return 0.0, _short(f"the test raised {type(exc).__name__}: {exc}"), None
+        return 0.0, GRADER_ERROR_MESSAGE.format(what=type(exc).__name__), test_failure(spec, exc)
     if outcome is None:
         return 1.0, "", None
     try:
@@ -173,7 +203,7 @@ async def _grade_question(
     limits: Limits,
     reason: str | None,
 ) -> QuestionResult:
-    qr = QuestionResult(question.id, question.title, question.points, forbidden=reason)
+    qr = QuestionResult(question.id, question.title, question.points, forbidden=reason, manual=question.manual)
     loop = asyncio.get_running_loop()
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="robotraj-test")
     try:
@@ -206,7 +236,8 @@ async def _grade_question(
             tr.passed = fraction == 1.0
             tr.message = message
             if error:
-                result.grader_errors.append(error)
+                tr.grader_error = True
+                result.grader_errors.append(f"{question.id}: {error}")
             if student.forbidden is not None:
                 # Caught at run time: the whole question earns nothing, tests already passed included.
                 qr.forbidden = student.forbidden
@@ -313,6 +344,6 @@ async def grade_notebook(
 
 
 def _zero(question: Question, tests, message: str) -> QuestionResult:
-    qr = QuestionResult(question.id, question.title, question.points)
+    qr = QuestionResult(question.id, question.title, question.points, manual=question.manual)
     qr.tests = [TestResult(s.name, tc.visibility, s.points, message=message) for tc, s in tests]
     return qr
