@@ -462,7 +462,10 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
                 tmp.glob("robotraj-grading-*")
             ):
                 break
-            assert proc.poll() is None, "the grader ended before it could be killed"
+            assert proc.poll() is None, (
+                f"the grader ended (exit {proc.returncode}) before it could be killed; processes seen: "
+                f"{sorted(set(seen.values()))}; run folders: {list(tmp.glob('robotraj-grading-*'))}"
+            )
             time.sleep(0.2)
         else:
             pytest.fail(f"no kernels started within 90 s: {list(seen.values())}")
