@@ -430,8 +430,9 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
     subs.mkdir()
     for name in ("a", "b"):
         nbformat.write(mf.submission(released, answers=mf.CORRECT, at_end=[SLEEPER]), subs / f"{name}.ipynb")
-    tmp = tmp_path / "tmp"
-    tmp.mkdir()
+    # a short TMPDIR: the grader keeps its run folder (kernel sockets, under 108 bytes) in TMPDIR only when
+    # the path is short, else in /tmp; pytest-xdist's tmp_path (".../popen-gw1/...") is too long for that
+    tmp = Path(tempfile.mkdtemp(prefix="rtk-", dir="/tmp" if os.path.isdir("/tmp") else None))
     env = dict(os.environ, TMPDIR=str(tmp))
     cmd = [
         sys.executable,
@@ -506,6 +507,7 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
         _kill_all(list(seen))
         if proc.poll() is None:
             proc.kill()
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 # --- without bubblewrap ---------------------------------------------------------------------
