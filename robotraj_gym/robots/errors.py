@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -69,6 +71,28 @@ class WorkspaceError(ValueError):
 
 class JointLimitWarning(UserWarning):
     """Forward kinematics was asked for a configuration outside the joint limits."""
+
+
+#: How far past a joint limit (rad) a configuration may be before fk warns: rounding, not a violation.
+LIMIT_TOL = 1e-9
+
+
+def warn_outside_limits(robot: str, q: NDArray[np.float64], limits: NDArray[np.float64], names: list[str]) -> None:
+    """Warn (:class:`JointLimitWarning`) about the first joint of ``q`` (``(..., n)``) outside ``limits`` (``(n, 2)``).
+
+    ``names[j]`` is how the message calls joint j (counted from 1 in the text).
+    """
+    lo, hi = limits.T
+    outside = (q < lo - LIMIT_TOL) | (q > hi + LIMIT_TOL)
+    if outside.any():
+        index = tuple(int(i) for i in np.argwhere(outside)[0])
+        j = index[-1]
+        warnings.warn(
+            f"{robot}: fk of a configuration outside the joint limits: {names[j]} at "
+            f"{float(q[index]):.6g} rad, limits [{lo[j]:.6g}, {hi[j]:.6g}]",
+            JointLimitWarning,
+            stacklevel=4,
+        )
 
 
 class IKError(ValueError):

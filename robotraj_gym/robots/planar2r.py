@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-import warnings
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -32,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..validation import choice, positive, positive_per_joint, stack_of
 from ._protocol import IKStep
-from .errors import JointLimitWarning, WorkspaceError
+from .errors import WorkspaceError, warn_outside_limits
 
 __all__ = ["Planar2R"]
 
@@ -40,8 +39,6 @@ _BRANCHES = ("up", "down")
 # Points within this distance (relative to the arm's reach) outside the
 # annulus count as on its boundary, so rounding never rejects a limit pose.
 _BOUNDARY_RTOL = 1e-12
-# fk warns for a joint beyond its limit by more than this (rad).
-_LIMIT_TOL = 1e-9
 # |sin q2| below this: stretched or folded, neither branch.
 _SINGULAR_SIN = 1e-12
 _TWO_PI = 2.0 * math.pi
@@ -185,17 +182,7 @@ class Planar2R:
         return np.stack([x, y, q12], axis=-1)
 
     def _warn_outside_limits(self, q: NDArray[np.float64]) -> None:
-        lo, hi = self.joint_limits.T
-        outside = (q < lo - _LIMIT_TOL) | (q > hi + _LIMIT_TOL)
-        if outside.any():
-            index = tuple(int(i) for i in np.argwhere(outside)[0])
-            j = index[-1]
-            warnings.warn(
-                f"Planar2R: fk of a configuration outside the joint limits: joint {j + 1} at "
-                f"{float(q[index]):.6g} rad, limits [{lo[j]:.6g}, {hi[j]:.6g}]",
-                JointLimitWarning,
-                stacklevel=3,
-            )
+        warn_outside_limits("Planar2R", q, self.joint_limits, ["joint 1", "joint 2"])
 
     def ik(self, xy: ArrayLike, elbow: str = "up") -> NDArray[np.float64]:
         """Joint angles that put the tool at ``xy`` on the chosen branch.

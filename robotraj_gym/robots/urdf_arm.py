@@ -14,7 +14,6 @@ is far below the IK tolerances used here (1e-6 m, 1e-5 rad).
 from __future__ import annotations
 
 import os
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from scipy.spatial.transform import Rotation
 from ..validation import rigid_transform, stack_of
 from ._bullet import connect_quietly
 from ._protocol import IKStep
-from .errors import IKError, JointLimitWarning, WorkspaceError
+from .errors import LIMIT_TOL, IKError, WorkspaceError, warn_outside_limits
 
 __all__ = ["ARMS", "ORIENTATION_TOL", "POSITION_TOL", "ArmSpec", "UrdfArm", "load_arm", "pose"]
 
@@ -49,9 +48,6 @@ _DLS_ITERATIONS = 100
 _TRACK_ITERATIONS = 20
 # A target this far (relative) beyond the reach bound still counts as inside.
 _REACH_RTOL = 1e-6
-# A joint this close (rad) to a limit is pinned there (the solver clips to
-# the limit exactly); fk warns beyond a limit by more than this.
-_LIMIT_TOL = 1e-9
 # Global IK: quasi-random starts inside the joint limits, after the local
 # ones (the seed and PyBullet's solution from it) fail; a fixed generator
 # keeps every solve reproducible.
@@ -281,17 +277,8 @@ class UrdfArm:
         return out.reshape((*qs.shape[:-1], 4, 4))
 
     def _warn_outside_limits(self, qs: NDArray[np.float64]) -> None:
-        lo, hi = self.joint_limits.T
-        outside = (qs < lo - _LIMIT_TOL) | (qs > hi + _LIMIT_TOL)
-        if outside.any():
-            index = tuple(int(i) for i in np.argwhere(outside)[0])
-            j = index[-1]
-            warnings.warn(
-                f"{self.name}: fk of a configuration outside the joint limits: joint {j + 1} "
-                f"({self.joint_names[j]}) at {float(qs[index]):.6g} rad, limits [{lo[j]:.6g}, {hi[j]:.6g}]",
-                JointLimitWarning,
-                stacklevel=3,
-            )
+        names = [f"joint {j + 1} ({name})" for j, name in enumerate(self.joint_names)]
+        warn_outside_limits(self.name, qs, self.joint_limits, names)
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """Geometric Jacobian (6 x n): rows vx, vy, vz, wx, wy, wz of the
@@ -474,7 +461,7 @@ class UrdfArm:
         lo, hi = self.joint_limits.T
         beyond = np.maximum(lo - free, free - hi)
         j = int(np.argmax(beyond))
-        if beyond[j] <= _LIMIT_TOL:
+        if beyond[j] <= LIMIT_TOL:  # this close to a limit is pinned there (the solver clips to it exactly)
             return None
         return j, float(hi[j] if free[j] > hi[j] else lo[j])
 
