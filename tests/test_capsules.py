@@ -478,7 +478,7 @@ def test_path_check_finds_every_contact_up_to_the_first_and_bounds_the_minimum(p
 
 
 def test_capsule_ends_follow_the_link_frames_for_few_and_many_poses(peer):
-    """The segment ends (placed per link for many poses, by one batched product for few) are the link frames'."""
+    """The segment ends (the compiled chain, :mod:`robots._kernels`) are the numpy link frames', for few and many poses."""
     model = arm_capsules(peer.arm)
     rng = np.random.default_rng(31)
     lo, hi = peer.arm.joint_limits[:, 0], peer.arm.joint_limits[:, 1]
@@ -495,7 +495,7 @@ def test_capsule_ends_follow_the_link_frames_for_few_and_many_poses(peer):
 
 
 def test_capsule_clearance_is_the_same_for_few_and_many_segments():
-    """Spheres are measured all at once for few segments and one at a time for many: the same values."""
+    """1800 segments at once or one pose at a time: the same values, and spheres within sampled distances."""
     rng = np.random.default_rng(5)
     a = rng.normal(scale=0.4, size=(300, 6, 3))  # 1800 segments
     b = a + rng.normal(scale=0.2, size=a.shape)
@@ -518,6 +518,63 @@ def test_capsule_clearance_is_the_same_for_few_and_many_segments():
         sampled = np.linalg.norm(points - obstacles.centers[j], axis=-1).min(axis=0) - radius - obstacles.sizes[j, 0]
         assert (every[..., j] <= sampled + 1e-12).all()
         assert (sampled - every[..., j] <= 0.01).all()
+
+
+def _reference_clearance(a, b, radius, obstacles):
+    """Capsule clearance ``(N, K, M)`` in plain numpy: boxes by the public ``segment_box_distance`` in each box's
+    frame, spheres by the closest point of the segment; the compiled kernel's oracle."""
+    out = np.empty((*a.shape[:2], len(obstacles)))
+    for m in range(len(obstacles)):
+        center, size = obstacles.centers[m], obstacles.sizes[m]
+        if obstacles.is_box[m]:
+            rot = obstacles.rotations[m]
+            out[..., m] = segment_box_distance((a - center) @ rot, (b - center) @ rot, size) - radius
+        else:
+            d = b - a
+            t = np.clip(((center - a) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-300), 0.0, 1.0)
+            closest = a + t[..., None] * d
+            out[..., m] = np.linalg.norm(closest - center, axis=-1) - radius - size[0]
+    return out
+
+
+def test_compiled_clearance_equals_a_plain_numpy_reference():
+    """The compiled kernel against :func:`_reference_clearance` on random capsules, including point-like and
+    axis-parallel segments and segments through boxes; with a limit, far boxes keep a lower bound (or ``fill``)."""
+    from robotraj_gym.robots.capsules import _clearance3
+
+    rng = np.random.default_rng(41)
+    worst = 0.0
+    inside = 0
+    for trial in range(60):
+        n, k = int(rng.integers(1, 30)), int(rng.integers(1, 12))
+        a = rng.normal(scale=0.4, size=(n, k, 3))
+        b = a + rng.normal(scale=rng.choice([0.0, 0.05, 0.4]), size=a.shape)
+        b[..., 0] = np.where(rng.random((n, k)) < 0.3, a[..., 0], b[..., 0])  # parallel to a face
+        radius = rng.uniform(0.0, 0.08, k)
+        count = int(rng.integers(1, 5))
+        rot = Rotation.random(count, random_state=trial).as_matrix()
+        boxes = Obstacles.boxes(rng.normal(scale=0.3, size=(count, 3)), rng.uniform(0.05, 0.4, (count, 3)), rot)
+        spheres = Obstacles.spheres(rng.normal(scale=0.3, size=(2, 3)), rng.uniform(0.05, 0.3, 2))
+        obstacles = Obstacles(
+            np.r_[boxes.is_box, spheres.is_box],
+            np.r_[boxes.centers, spheres.centers],
+            np.r_[boxes.sizes, spheres.sizes],
+            np.r_[boxes.rotations, spheres.rotations],
+        )
+        expected = _reference_clearance(a, b, radius, obstacles)
+        got = capsule_clearance(a, b, radius, obstacles)
+        worst = max(worst, float(np.abs(got - expected).max()))
+        inside += int((expected < -radius[:, None]).sum())  # segments that cross an obstacle: penetration depths
+        limit = rng.uniform(-0.05, 0.2, len(obstacles))
+        ends = (np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0))
+        bounded = _clearance3(*ends, radius, obstacles, limit)
+        exact = expected <= limit
+        np.testing.assert_allclose(bounded[exact], expected[exact], rtol=0, atol=1e-12)
+        assert (bounded <= expected + 1e-12).all()  # above the limit, a lower bound
+        filled = _clearance3(*ends, radius, obstacles, limit, fill=9.0)
+        assert set(np.unique(filled[filled != bounded])) <= {9.0}
+    assert worst <= 1e-12, worst
+    assert inside > 50  # the penetration branch was exercised
 
 
 def test_path_check_with_the_ends_given_is_the_same(peer):

@@ -69,9 +69,8 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
@@ -81,6 +80,7 @@ from scipy.spatial import ConvexHull, cKDTree
 from scipy.spatial.transform import Rotation
 
 from ..validation import InvalidArgumentError, choice, finite, in_range, positive, positive_array, stack_of, vector
+from . import _kernels
 
 if TYPE_CHECKING:
     from .urdf_arm import UrdfArm
@@ -112,12 +112,10 @@ SAFETY = 0.0005
 MAX_ERROR = 0.002
 
 _F = NDArray[np.float64]
-#: Below this many poses the capsules are placed by one batched product of tiny matrices, else per link.
-_FEW_POSES = 64
 #: Each interval :meth:`ArmCapsules.path_check` refines is cut into this many parts a round.
 _PIECES = 4
-#: From this many capsule segments on, :func:`_clearance3` takes one sphere at a time.
-_MANY_SEGMENTS = 1000
+_NO_LIMIT = np.zeros(0)
+_NO_ENDS = np.zeros((3, 0, 0))
 
 
 # --------------------------------------------------------------- obstacles
@@ -331,56 +329,48 @@ def segment_distance(p1: ArrayLike, q1: ArrayLike, p2: ArrayLike, q2: ArrayLike)
     return _segment_segment3(_first(p1), _first(q1), _first(p2), _first(q2))
 
 
+def _kernel_array(x: ArrayLike, dtype: type = float) -> NDArray:  # type: ignore[type-arg]
+    """``x`` as the compiled kernels take it: C-contiguous, writable, one dtype (each new array type compiles anew)."""
+    out: NDArray = np.require(x, dtype, ("C", "W"))  # type: ignore[type-arg]
+    return out
+
+
+def _obstacle_arrays(obstacles: Obstacles) -> tuple[NDArray[np.bool_], _F, _F, _F]:
+    """``is_box, centers, sizes, rotations`` as the compiled kernels take them (contiguous, one dtype each)."""
+    c = _kernel_array
+    return (
+        c(obstacles.is_box, dtype=np.bool_),
+        c(obstacles.centers, dtype=float),
+        c(obstacles.sizes, dtype=float),
+        c(obstacles.rotations, dtype=float),
+    )
+
+
 def _clearance3(
     a: _F, b: _F, radius: _F, obstacles: Obstacles, limit: _F | None = None, *, fill: float | None = None
 ) -> _F:
     """Coordinate-first segment ends ``(3, N, K)``, radii ``(K,)``: signed clearance ``(N, K, M)``.
 
-    Every pair is exact, except with ``limit (M,)``: then a box pair whose
-    cheap lower bound (separating axes along the box's own faces) exceeds
-    ``limit`` keeps that bound instead (it cannot be the minimum), or
-    ``fill`` when given.
+    Every pair is exact (:func:`segment_box_distance` for boxes, the
+    closest point of the segment for spheres), except with ``limit (M,)``:
+    then a box pair whose cheap lower bound (separating axes along the
+    box's own faces) exceeds ``limit`` keeps that bound instead (it cannot
+    be the minimum), or ``fill`` when given. Compiled (:mod:`._kernels`).
     """
-    m = len(obstacles)
-    out = np.empty((*a.shape[1:], m))
-    d = b - a
-    spheres = np.flatnonzero(~obstacles.is_box)
-    if spheres.size:
-        # numpy's inner loops must run over the N K segments, not over the M obstacles (slow): few segments
-        # are laid out (3, spheres, segments), many are taken one sphere at a time
-        flat_a, flat_d = a.reshape(3, 1, -1), d.reshape(3, 1, -1)
-        dd = _dot(flat_d, flat_d)
-        inv = 1.0 / np.where(dd > 0.0, dd, 1.0)
-        reach = (radius + np.zeros(a.shape[1:])).reshape(1, -1)
-        groups = [spheres] if flat_a.shape[2] < _MANY_SEGMENTS else [spheres[i : i + 1] for i in range(spheres.size)]
-        for group in groups:
-            rel = obstacles.centers[group].T[:, :, None] - flat_a  # (3, S, X)
-            t = _clamp(_dot(rel, flat_d) * inv, 0.0, 1.0)
-            diff = t * flat_d - rel
-            dist = np.sqrt(_dot(diff, diff)) - reach - obstacles.sizes[group, :1]
-            out[..., group] = np.moveaxis(dist.reshape(group.size, *a.shape[1:]), 0, -1)
-    boxes = np.flatnonzero(obstacles.is_box)
-    if boxes.size:
-        lead = a.shape[1:]
-        r = (radius + np.zeros(lead)).reshape(-1)  # (np.broadcast_to costs more)
-        rot_t = obstacles.rotations[boxes].transpose(0, 2, 1)  # world to box frame
-        half = obstacles.sizes[boxes][:, :, None]  # (B, 3, 1)
-        la = rot_t @ (a.reshape(3, -1)[None] - obstacles.centers[boxes][:, :, None])  # (B, 3, X)
-        ld = rot_t @ d.reshape(3, -1)[None]
-        if limit is None:
-            which, near = np.nonzero(np.ones((boxes.size, la.shape[2]), dtype=bool))
-            clear = np.empty((boxes.size, la.shape[2]))
-        else:
-            clear = (np.abs(la + 0.5 * ld) - 0.5 * np.abs(ld) - half).max(axis=1) - r  # (B, X)
-            keep = clear <= limit[boxes][:, None]
-            which, near = np.nonzero(keep)
-            if fill is not None:
-                clear[~keep] = fill
-        if near.size:
-            sa = la[which, :, near].T  # (3, pairs)
-            clear[which, near] = _segment_box3(sa, sa + ld[which, :, near].T, half[which, :, 0].T) - r[near]
-        out[..., boxes] = np.moveaxis(clear.reshape(boxes.size, *lead), 0, -1)
-    return out
+    lead = a.shape[1:]
+    shape3 = (3, -1, lead[-1]) if lead else (3, 1, 1)
+    c = _kernel_array
+    out: _F = _kernels.clearance(
+        c(a, dtype=float).reshape(shape3),
+        c(b, dtype=float).reshape(shape3),
+        c(np.broadcast_to(radius, lead[-1:] or (1,)), dtype=float),
+        *_obstacle_arrays(obstacles),
+        _NO_LIMIT if limit is None else c(np.broadcast_to(limit, (len(obstacles),)), dtype=float),
+        limit is not None,
+        0.0 if fill is None else float(fill),
+        fill is not None,
+    )
+    return out.reshape(*lead, len(obstacles))
 
 
 def capsule_clearance(a: ArrayLike, b: ArrayLike, radius: ArrayLike, obstacles: Obstacles) -> _F:
@@ -526,26 +516,6 @@ class PathCheck:
         floor: NDArray[np.bool_] = np.asarray((self.floor[:, floor_caps] <= 0.0).any(axis=1), dtype=bool)
         pair: NDArray[np.bool_] = np.asarray((self.pairs <= 0.0).any(axis=1), dtype=bool)
         return obstacle, floor, pair
-
-
-def _split_points(
-    a: NDArray[np.intp], b: NDArray[np.intp], wanted: NDArray[np.bool_], pieces: int
-) -> tuple[NDArray[np.intp], tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]]:
-    """The ticks that cut each interval ``(a, b)`` into up to ``pieces`` parts, and per tick its interval and ``wanted`` row.
-
-    Several cuts a round take fewer rounds (each round costs a fixed overhead) than halving.
-    """
-    cuts = a[:, None] + ((b - a)[:, None] * np.arange(1, pieces)[None, :]) // pieces  # (I, pieces - 1)
-    inside = (cuts > a[:, None]) & (cuts < b[:, None])
-    inside[:, 1:] &= cuts[:, 1:] != cuts[:, :-1]  # short intervals: each tick once
-    rows, _ = np.nonzero(inside)
-    return cuts[inside], (a[rows], b[rows], wanted[rows])
-
-
-def _lever_travel(joint_cum: _F, lever: _F, a: NDArray[np.intp], b: NDArray[np.intp]) -> _F:
-    """How far each column of ``lever`` can move from tick ``a`` to tick ``b`` (``joint_cum``: the joints' travel so far)."""
-    out: _F = (joint_cum[b] - joint_cum[a]) @ lever
-    return out
 
 
 def _propagated(index: NDArray[np.intp], values: _F, cum: _F) -> _F:
@@ -1039,96 +1009,45 @@ class ArmCapsules:
         stride = int(positive("stride", stride))
         tol = in_range("tol", tol, 0.0, math.inf, high_open=True)
         caps = np.flatnonzero(self.moving) if floor_caps is None else np.asarray(floor_caps, dtype=np.intp)
-        n_ticks, k_count, m = flat.shape[0], self.n_capsules, len(obstacles)
+        local = self._world_local(slice(0, 2))
+        if self._prismatic and ends is None:
+            ends = self._ends(flat)  # the compiled chain has no moving prismatic joints
+        c = _kernel_array
+        ends_a, ends_b = (_NO_ENDS, _NO_ENDS) if ends is None else (c(ends[0], dtype=float), c(ends[1], dtype=float))
         p_count = len(self.self_pairs) if pairs else 0
-        # each joint's travel so far: a capsule's (or a pair's) is its lever arms times it (the sum is linear)
-        joint_cum = np.concatenate([np.zeros((1, self.n_joints)), np.cumsum(np.abs(np.diff(flat, axis=0)), axis=0)])
-        cum = joint_cum @ self.lever_arms
-        pair_lever = self._pair_lever[:, :p_count]
-        pair_travel = partial(_lever_travel, joint_cum, pair_lever)
-
-        outer = np.full((n_ticks, k_count, m), np.nan)
-        floor = np.full((n_ticks, k_count), np.nan)
-        pair_values = np.full((n_ticks, p_count), np.nan)
-        evaluated = np.zeros(n_ticks, dtype=bool)
-        limit = np.full(m, near)
-        todo = np.unique(np.r_[np.arange(0, n_ticks, stride), n_ticks - 1])
-        best = np.full(m, math.inf)
-        stopped = False
-        # the intervals the ticks of ``todo`` split and the self pairs to evaluate there (None: all, the first round)
-        split: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]] | None = None
-        while todo.size:
-            oa, ob = self._ends(flat[todo]) if ends is None else (ends[0][:, todo], ends[1][:, todo])
-            if m:
-                outer[todo] = _clearance3(oa, ob, self.outer_radius, obstacles, limit)
-                best = np.minimum(best, outer[todo].min(axis=(0, 1)))
-            floor[todo] = np.minimum(oa[2], ob[2]) - self.outer_radius
-            if p_count:
-                pair_values[todo] = self._pair_round(oa, ob, todo, split, pair_values, pair_travel)
-            evaluated[todo] = True
-            if stop_below is not None and m and bool((best < stop_below).any()):
-                stopped = True
-                break
-            if stop and (
-                (m and bool((outer[todo] <= 0.0).any()))
-                or bool((floor[todo][:, caps] <= 0.0).any())
-                or (p_count and bool((pair_values[todo] <= 0.0).any()))
-            ):
-                stopped = True
-                break
-            index = np.flatnonzero(evaluated)
-            a, b = index[:-1], index[1:]
-            gap = b - a > 1
-            a, b = a[gap], b[gap]
-            if not a.size:
-                break
-            travel = cum[b] - cum[a]  # (I, K)
-            # contacts matter up to the first one (obstacle or floor): every tick before it that may touch is looked at
-            touching = (floor[index][:, caps] <= 0.0).any(axis=1)
-            if m:
-                touching |= (outer[index] <= 0.0).any(axis=(1, 2))
-            first = int(index[touching][0]) if touching.any() else n_ticks
-            early = a < first
-            need = np.zeros(a.size, dtype=bool)
-            if m:
-                bound = ((outer[a] + outer[b] - travel[:, :, None]) / 2.0).min(axis=1)  # (I, M)
-                need |= (bound < np.minimum(best, near) - tol).any(axis=1)  # each obstacle's minimum, to tol
-                need |= early & (bound <= 0.0).any(axis=1)
-            if caps.size:
-                floor_bound = (floor[a][:, caps] + floor[b][:, caps] - travel[:, caps]) / 2.0
-                floor_best = np.nanmin(floor[index][:, caps], axis=0)
-                need |= (floor_bound < np.minimum(floor_best, 0.0) - tol).any(axis=1)  # the deepest floor contact
-                need |= early & (floor_bound <= 0.0).any(axis=1)
-            pair_need = np.zeros((a.size, p_count), dtype=bool)
-            if p_count:
-                pair_need = early[:, None] & (pair_values[a] + pair_values[b] - pair_travel(a, b) <= 0.0)
-                need |= pair_need.any(axis=1)
-            todo, split = _split_points(a[need], b[need], pair_need[need], _PIECES)
+        evaluated, outer, floor, pair_values, best, lower, best_tick, stopped = _kernels.path_check(
+            c(flat, dtype=float),
+            ends_a,
+            ends_b,
+            ends is not None,
+            *self._chain,
+            local,
+            c(self.outer_radius),
+            *_obstacle_arrays(obstacles),
+            c(caps, dtype=np.intp),
+            c(self.self_pairs[:p_count], dtype=np.intp),
+            c(self._pair_lever[:, :p_count]),
+            c(self._pair_reach[:p_count]),
+            c(self.lever_arms),
+            float(near),
+            float(tol),
+            stride,
+            bool(stop),
+            0.0 if stop_below is None else float(stop_below),
+            stop_below is not None,
+            _PIECES,
+        )
         index = np.flatnonzero(evaluated)
-        lower = best.copy()
-        best_tick = np.zeros(m, dtype=np.intp)
-        if m:
-            per_tick = outer[index].min(axis=1)  # (E, M)
-            best_tick = index[per_tick.argmin(axis=0)]
-            if not stopped and index.size > 1:
-                a, b = index[:-1], index[1:]
-                gap = b - a > 1  # intervals with ticks inside
-                a, b = a[gap], b[gap]
-                travel = cum[b] - cum[a]
-                bound = ((outer[a] + outer[b] - travel[:, :, None]) / 2.0).min(axis=1)
-                lower = np.minimum(best, bound.min(axis=0, initial=math.inf))
-            elif stopped:
-                lower = np.full(m, -math.inf)  # not looked at everywhere: no bound
         return PathCheck(
-            n_ticks=n_ticks,
+            n_ticks=flat.shape[0],
             ticks=index,
             outer=outer[index],
             floor=floor[index],
             pairs=pair_values[index],
             lower=lower,
             best=best,
-            best_tick=best_tick,
-            stopped=stopped,
+            best_tick=best_tick.astype(np.intp),
+            stopped=bool(stopped),
         )
 
     def inner_clearance(self, q: ArrayLike, obstacles: Obstacles) -> _F:
@@ -1194,9 +1113,16 @@ class ArmCapsules:
                 self._fixed4.append(fixed)
         self._homogeneous = homogeneous
         self._capsule_frames = (self._capsule_link + 1).tolist()
-        self._link_capsules = [
-            (link + 1, np.flatnonzero(self._capsule_link == link)) for link in np.unique(self._capsule_link).tolist()
-        ]
+        # the same chain as arrays, for the compiled kernel
+        self._chain = (
+            self._turns[3],
+            homogeneous,
+            np.array([c for c, _, _, _, _, _ in self._steps], dtype=np.intp),
+            np.array([p for _, p, _, _, _, _ in self._steps], dtype=np.intp),
+            np.array([i for _, _, i, _, _, _ in self._steps], dtype=np.intp),
+            np.array([eye4 if f is None else f for f in self._fixed4]).reshape(-1, 4, 4),
+            np.asarray(self._capsule_frames, dtype=np.intp),
+        )
         self._homogeneous_points: dict[tuple[int, int], _F] = {}  # the ``_local4`` columns of _world_points, with 1s
 
     def _check_q(self, q: ArrayLike, name: str = "q") -> _F:
@@ -1239,29 +1165,31 @@ class ArmCapsules:
         lead = qs.shape[:-1]
         return rot.reshape((*lead, *rot.shape[1:])), pos.reshape((*lead, *pos.shape[1:]))
 
-    def _world_points(self, flat: _F, cols: slice) -> _F:
-        """The points ``_local4[:, :, cols]`` (``E`` per capsule, fixed in its link) in the world: ``(E, 3, N, K)`` at ``flat``.
-
-        Contiguous (the kernels' inner loops then run over whole slabs). Many poses: one matrix
-        product per link for all of its capsules' points; few: one batched product of tiny matrices.
-        """
-        transforms = self._transforms(flat)
-        n = flat.shape[0]
+    def _world_local(self, cols: slice) -> _F:
+        """``_local4[:, :, cols]`` with a row of 1s: ``(K, 4, E)`` homogeneous points (made once per ``cols``)."""
         local = self._homogeneous_points.get((cols.start, cols.stop))
         if local is None:
             points = self._local4[:, :, cols]  # (K, 3, E)
-            local = np.concatenate([points, np.ones((points.shape[0], 1, points.shape[2]))], axis=1)
+            local = np.ascontiguousarray(
+                np.concatenate([points, np.ones((points.shape[0], 1, points.shape[2]))], axis=1)
+            )
             self._homogeneous_points[(cols.start, cols.stop)] = local
-        e = local.shape[2]
-        if n < _FEW_POSES:
-            frames = np.stack([transforms[i] for i in self._capsule_frames], axis=1)[:, :, :3]  # (N, K, 3, 4)
-            out: _F = np.ascontiguousarray((frames @ local).transpose(3, 2, 0, 1))
+        return local
+
+    def _world_points(self, flat: _F, cols: slice) -> _F:
+        """The points ``_local4[:, :, cols]`` (``E`` per capsule, fixed in its link) in the world: ``(E, 3, N, K)`` at ``flat``.
+
+        Contiguous (the kernels' inner loops then run over whole slabs). Compiled
+        (:func:`._kernels.world_points`); an arm with a moving prismatic joint takes
+        :meth:`_transforms` in numpy.
+        """
+        local = self._world_local(cols)
+        if not self._prismatic:
+            out: _F = _kernels.world_points(_kernel_array(flat), *self._chain, local)
             return out
-        out = np.empty((e, 3, n, self.n_capsules))
-        for frame, caps in self._link_capsules:
-            block = local[caps].transpose(1, 0, 2).reshape(4, -1)  # (4, k E)
-            world = (transforms[frame][:, :3].reshape(-1, 4) @ block).reshape(n, 3, caps.size, e)
-            out[:, :, :, caps] = world.transpose(3, 1, 0, 2)
+        transforms = self._transforms(flat)
+        frames = np.stack([transforms[i] for i in self._capsule_frames], axis=1)[:, :, :3]  # (N, K, 3, 4)
+        out = np.ascontiguousarray((frames @ local).transpose(3, 2, 0, 1))
         return out
 
     def _ends(self, flat: _F, *, inner: bool = False) -> tuple[_F, _F]:
@@ -1459,42 +1387,6 @@ class ArmCapsules:
             exact = _segment_segment3(a[:, rows, ci], b[:, rows, ci], a[:, rows, cj], b[:, rows, cj])
             values[rows, cols] = exact - self.outer_radius[ci] - self.outer_radius[cj]
         return values
-
-    def _pair_round(
-        self,
-        oa: _F,
-        ob: _F,
-        todo: NDArray[np.intp],
-        split: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]] | None,
-        pair_values: _F,
-        pair_travel: Callable[[NDArray[np.intp], NDArray[np.intp]], _F],
-    ) -> _F:
-        """Self-pair values ``(T, P)`` at the ticks ``todo`` (segment ends ``oa``, ``ob``) of :meth:`path_check`.
-
-        ``split`` None (the first round): every pair, exactly. Else the
-        intervals ``(left, right)`` each tick splits and the pairs whose
-        bound reached zero there: those exactly, the others the travel bound
-        from both ends (a lower bound, above zero).
-        """
-        p_count = pair_values.shape[1]
-        if split is None:
-            out: _F = self._pair_values(oa, ob)[:, :p_count]
-            return out
-        left, right, wanted = split
-        values: _F = np.maximum(
-            pair_values[left] - pair_travel(left, todo), pair_values[right] - pair_travel(todo, right)
-        )
-        rows, cols = np.nonzero(wanted)
-        if rows.size:
-            values[rows, cols] = self._pair_entries(oa, ob, rows, cols)
-        return values
-
-    def _pair_entries(self, a: _F, b: _F, rows: NDArray[np.intp], cols: NDArray[np.intp]) -> _F:
-        """The exact clearance of self pairs ``cols`` at rows ``rows`` of the segment ends ``(3, N, K)``."""
-        ci, cj = self.self_pairs[cols, 0], self.self_pairs[cols, 1]
-        exact = _segment_segment3(a[:, rows, ci], b[:, rows, ci], a[:, rows, cj], b[:, rows, cj])
-        out: _F = exact - self.outer_radius[ci] - self.outer_radius[cj]
-        return out
 
     def _summary(
         self,
