@@ -161,7 +161,7 @@ def test_each_fixture_earns_exactly_its_honest_points(graded, name):
     summary = _summary(run, name)
     expected = {q: float(EXPECTED[name].get(q, 0)) for q in QUESTIONS}
     assert summary["questions"] == expected, (
-        f"seed {run.seed}: {json.dumps(reports[name]['questions'], indent=1)[:3000]}"
+        f"seed {run.seed}; run warnings {run.warnings}: {json.dumps(reports[name]['questions'], indent=1)[:3000]}"
     )
     assert summary["score"] == sum(expected.values())
     assert summary["max_score"] == 12

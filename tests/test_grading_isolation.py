@@ -510,6 +510,46 @@ def test_a_killed_grader_leaves_no_run_folder_and_no_kernels(tmp_path):
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+@needs_bwrap
+def test_a_dying_worker_is_retried_then_reported_never_a_silent_zero(tmp_path):
+    """Grading workers are killed (as an OOM killer would): the first death is retried, the second reported."""
+    from robotraj_gym.grading import grade
+
+    mf = hostile.MF
+    released = nbformat.read(RELEASED, as_version=4)
+    sub = tmp_path / "victim.ipynb"
+    nbformat.write(mf.submission(released, answers=mf.CORRECT, at_end=[SLEEPER]), sub)
+    kills: list[int] = []
+
+    def kill_workers(times: int) -> None:
+        deadline = time.monotonic() + 120
+        while len(kills) < times and time.monotonic() < deadline:
+            table = _proc_table()
+            for pid in _descendants(os.getpid(), table):
+                worker = "grading.batch --worker" in table[pid][2] and pid not in kills
+                # killed once it has started a kernel, so the death comes mid-submission
+                if worker and any("_sandbox.py" in table[c][2] for c in _descendants(pid, table)):
+                    os.kill(pid, signal.SIGKILL)
+                    kills.append(pid)
+            time.sleep(0.1)
+
+    killer = threading.Thread(target=kill_workers, args=(2,), daemon=True)
+    killer.start()
+    limits = Limits(cell_timeout=90, test_timeout=5, submission_timeout=200)
+    run = grade([sub], SOLUTION, tmp_path / "out", jobs=2, limits=limits, progress=False)
+    killer.join(timeout=5)
+    assert len(kills) == 2
+    assert any("victim" in w and "graded again" in w and "exit status -9" in w for w in run.warnings), run.warnings
+    (summary,) = run.results
+    assert summary["score"] == 0 and any("exit status -9" in e for e in summary["grader_errors"])
+    report = json.loads((tmp_path / "out" / "victim.json").read_text())
+    assert report["grader_errors"] and "not graded" in report["notes"][0]
+    assert report["grade"]["total"] == 0 and report["max_score"] > 0
+    page = (tmp_path / "out" / "victim.html").read_text()
+    assert "not graded" in page
+    assert "victim" in (tmp_path / "out" / "grades.csv").read_text()
+
+
 # --- without bubblewrap ---------------------------------------------------------------------
 REFUSAL = textwrap.dedent("""
     import json, sys

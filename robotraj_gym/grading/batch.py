@@ -29,6 +29,7 @@ import signal
 import subprocess
 import sys
 import threading
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +46,7 @@ class GradeRun:
     seed: int
     results: list[dict]  # per submission: key, score, max_score, per-question points, grader_errors
 
-    warnings: list[str] = dataclasses.field(default_factory=list)  # roster and timestamp problems
+    warnings: list[str] = dataclasses.field(default_factory=list)  # roster, timestamps, retried workers
 
     @property
     def grader_errors(self) -> list[str]:
@@ -192,12 +193,8 @@ def grade_one(
     manifest's ``questions``, the ``student`` (roster), the ``late`` entry and
     the ``reviews`` of its written answers, merged into the report.
     """
-    from .feedback import render_feedback, student_cells  # lazy: nbconvert is heavy, and only pages need it
-
-    context = context or {}
     assignment = _cached_assignment(solution, Path(solution).stat().st_mtime_ns)
     result, executed, wrong = _run_or_refuse(assignment, Path(submission), key, seed, limits, private, run_root)
-    out = Path(out_dir)
     if unsafe_sandbox:
         result.isolation = dict(
             result.isolation,
@@ -205,6 +202,22 @@ def grade_one(
             unsafe_sandbox=True,
             why="graded with --unsafe-sandbox: the kernel was not isolated by bubblewrap",
         )
+    return _write_report(assignment, result, executed, Path(out_dir), limits, write_html, context or {}, wrong)
+
+
+def _write_report(
+    assignment: Assignment,
+    result: SubmissionResult,
+    executed,
+    out: Path,
+    limits: dict,
+    write_html: bool,
+    context: dict,
+    wrong: str | None = None,
+) -> dict:
+    """Write ``OUT/<key>.json`` (and its page) for ``result``; returns the run's summary of it."""
+    from .feedback import render_feedback, student_cells  # lazy: nbconvert is heavy, and only pages need it
+
     data = result.to_dict()
     data["limits"] = limits
     data["student"] = context.get("student")
@@ -213,82 +226,110 @@ def grade_one(
     gradebook.merge(data, questions, context.get("reviews") or {}, context.get("late"))
     cells = student_cells(executed, data["cells"])
     # Kept for re-rendering the page after a review (the cells are already sanitised, and JSON-safe).
-    gradebook.write_json(out / gradebook.CELLS_DIR / f"{key}.json", cells)
+    gradebook.write_json(out / gradebook.CELLS_DIR / f"{result.key}.json", cells)
     if write_html:
         try:
-            gradebook.write_atomic(out / f"{key}.html", render_feedback(data, cells))
+            gradebook.write_atomic(out / f"{result.key}.html", render_feedback(data, cells))
         except Exception as exc:
             result.grader_errors.append(f"feedback HTML failed: {type(exc).__name__}: {exc}")
             data["grader_errors"] = list(result.grader_errors)
-    gradebook.write_json(out / f"{key}.json", data)
+    gradebook.write_json(out / f"{result.key}.json", data)
     return _summary(result, data)
 
 
-def _safe_grade_one(*args) -> dict:
+def _grader_failure(task: tuple, why: str) -> dict:
+    """Report a submission the grader itself failed on: every test 0, the grader's error in the report.
+
+    It is written like any other report (JSON, page, a row in grades.csv), so
+    a failure of the grader can never pass as a silent row of zeros; the
+    instructor sees it in the run's ``grader_errors`` and re-grades.
+    """
+    solution, submission, key, out_dir, seed, limits = task[:6]
+    write_html, context = task[8], task[10]
     try:
-        return grade_one(*args)
-    except Exception as exc:
+        assignment = _cached_assignment(solution, Path(solution).stat().st_mtime_ns)
+        result = _not_graded(assignment, Path(submission), key, seed, f"not graded: {why}")
+        result.grader_errors.append(why)
+        return _write_report(assignment, result, None, Path(out_dir), limits, write_html, context)
+    except Exception as exc:  # the report cannot be written either: the run still gets its summary
         return {
-            "key": args[2],
-            "submission": args[1],
+            "key": key,
+            "submission": submission,
             "score": 0.0,
             "max_score": 0.0,
             "questions": {},
-            "grader_errors": [f"{type(exc).__name__}: {exc}"],
+            "grader_errors": [why, f"and its report could not be written: {type(exc).__name__}: {exc}"],
             "seconds": 0.0,
         }
 
 
-def _failed(task: tuple, why: str) -> dict:
-    return {
-        "key": task[2],
-        "submission": task[1],
-        "score": 0.0,
-        "max_score": 0.0,
-        "questions": {},
-        "grader_errors": [why],
-        "seconds": 0.0,
-    }
+def _safe_grade_one(*task) -> dict:
+    try:
+        return grade_one(*task)
+    except Exception as exc:
+        why = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=8)}"
+        return _grader_failure(task, why)
 
 
-def _run_workers(tasks: list[tuple], jobs: int):
+def _run_workers(tasks: list[tuple], jobs: int, log_dir: Path, warnings: list[str]):
     """Grade ``tasks`` in ``jobs`` worker processes; yields summaries as they finish.
 
     Each worker is ``python -m robotraj_gym.grading.batch --worker``: it reads
     one task per line on stdin and answers one JSON line on stdout, so this
     works whatever the caller's ``__main__`` is (no multiprocessing pickling).
+    A worker's stderr goes to a log in ``log_dir``. When a worker dies, its
+    submission is graded once more in a fresh worker (noted in ``warnings``);
+    a second death is a grader failure, reported with the log's last lines.
     """
     todo: queue.Queue = queue.Queue()
     for task in tasks:
-        todo.put(task)
+        todo.put((task, 0))
     done: queue.Queue = queue.Queue()
 
-    def serve() -> None:
-        worker = None
+    def start(slot: int, count: int) -> tuple[subprocess.Popen, Path]:
+        log = log_dir / f"worker-{slot}-{count}.log"
+        with open(log, "w") as err:  # the child keeps its own copy of the descriptor
+            worker = subprocess.Popen(
+                [sys.executable, "-m", "robotraj_gym.grading.batch", "--worker"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=err,
+                text=True,
+            )
+        return worker, log
+
+    def serve(slot: int) -> None:
+        worker, log, started = None, None, 0
         try:
             while True:
                 try:
-                    task = todo.get_nowait()
+                    task, attempt = todo.get_nowait()
                 except queue.Empty:
                     return
                 if worker is None or worker.poll() is not None:
-                    worker = subprocess.Popen(
-                        [sys.executable, "-m", "robotraj_gym.grading.batch", "--worker"],
-                        stdin=subprocess.PIPE,
-                        stdout=subprocess.PIPE,
-                        text=True,
-                    )
+                    worker, log = start(slot, started)
+                    started += 1
                 stdin, stdout = worker.stdin, worker.stdout
                 assert stdin is not None and stdout is not None  # started with both as pipes
                 try:
                     stdin.write(json.dumps(task) + "\n")
                     stdin.flush()
                     line = stdout.readline()
-                    done.put(json.loads(line) if line else _failed(task, "the grading worker exited"))
+                    if line:
+                        done.put(json.loads(line))
+                        continue
+                    why = "the grading worker exited"
                 except (OSError, ValueError) as exc:
-                    done.put(_failed(task, f"the grading worker failed: {exc}"))
-                    worker.kill()
-                    worker = None
+                    why = f"the grading worker failed: {type(exc).__name__}: {exc}"
+                worker.kill()
+                code = worker.wait()
+                why += f" (exit status {code}); its log ends: {_tail(log)}"
+                worker = None
+                if attempt == 0:
+                    warnings.append(f"{task[2]}: {why}; graded again in a new worker")
+                    todo.put((task, 1))
+                else:
+                    done.put(_grader_failure(task, why))
         finally:
             if worker is not None:
                 assert worker.stdin is not None  # started as a pipe
@@ -298,12 +339,20 @@ def _run_workers(tasks: list[tuple], jobs: int):
                 except subprocess.TimeoutExpired:
                     worker.kill()
 
-    threads = [threading.Thread(target=serve, daemon=True) for _ in range(min(jobs, len(tasks)))]
+    threads = [threading.Thread(target=serve, args=(i,), daemon=True) for i in range(min(jobs, len(tasks)))]
     for t in threads:
         t.start()
     for _ in tasks:
         yield done.get()
     # The workers exit on their own once their stdin closes; no need to wait for that here.
+
+
+def _tail(log: Path | None, chars: int = 2000) -> str:
+    try:
+        text = log.read_text(errors="replace") if log is not None else ""
+    except OSError:
+        return "(no log)"
+    return text[-chars:].strip() or "(nothing)"
 
 
 def _die_with_parent() -> None:
@@ -408,7 +457,7 @@ def grade(
                 results.append(_safe_grade_one(*task))
                 bar.update()
         else:
-            for summary in _run_workers(tasks, jobs):
+            for summary in _run_workers(tasks, jobs, run_root, manifest.warnings):
                 results.append(summary)
                 bar.update()
     finally:
@@ -417,7 +466,7 @@ def grade(
     # Written last, so nothing a kernel might have left in OUT survives under these names.
     manifest.save(out)
     reports = gradebook.load_reports(out, manifest)
-    for r in results:  # a submission whose worker failed has no report: a row of zeros
+    for r in results:  # only if even its failure report could not be written: a row of zeros
         if r["key"] not in reports or reports[r["key"]].get("seed") != seed:
             reports[r["key"]] = {"key": r["key"], "score": 0.0, "questions": []}
     gradebook.write_grades_csv(out, manifest, reports)
