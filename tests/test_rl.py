@@ -43,7 +43,7 @@ def test_hyperparameters_come_from_the_file_and_can_be_overridden():
     with pytest.raises(ValueError, match="algo"):
         TrainConfig(algo="dqn")
     with pytest.raises(ValueError, match="timesteps"):
-        TrainConfig(timesteps=0)
+        TrainConfig(timesteps=-1)
 
 
 @pytest.fixture(scope="module")
@@ -161,12 +161,14 @@ def test_the_sequential_heuristic_beats_walking_straight():
 
 
 def test_linear_schedules_in_the_hyperparameters_reach_sb3_as_callables():
-    config = TrainConfig(hyperparams={"learning_rate": "linear:0.001"})
+    config = TrainConfig(hyperparams={"learning_rate": "lin_0.001"})
     rate = config.model_kwargs()["learning_rate"]
     assert rate(1.0) == pytest.approx(0.001) and rate(0.25) == pytest.approx(0.00025)
-    assert config.to_json()["hyperparams"]["learning_rate"] == "linear:0.001"  # the file keeps what was asked
-    with pytest.raises(ValueError, match="linear:<start value>"):
-        TrainConfig(hyperparams={"learning_rate": "linear:fast"}).model_kwargs()
+    assert config.to_json()["hyperparams"]["learning_rate"] == "lin_0.001"  # the file keeps what was asked
+    older = TrainConfig(hyperparams={"learning_rate": "linear:0.001"}).model_kwargs()["learning_rate"]
+    assert older(0.5) == pytest.approx(0.0005)  # this project's older spelling still reads
+    with pytest.raises(ValueError, match="lin_<start value>"):
+        TrainConfig(hyperparams={"learning_rate": "lin_fast"}).model_kwargs()
 
 
 def test_agent_demo_writes_the_figure_and_gif_and_matches_evaluate(smoke_run, tmp_path, capsys):

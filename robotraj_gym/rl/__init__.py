@@ -7,7 +7,7 @@
   success, collision, duration and tracking error with 95% intervals on
   seeds never used in training.
 
-Tuned defaults live in ``hyperparams.json`` beside this file.
+Tuned defaults live in ``hyperparams/<algo>.yml`` beside this file (RL Baselines3 Zoo format).
 """
 
 from .baselines import BASELINES, baseline_policy

@@ -141,7 +141,7 @@ def train(config: TrainConfig) -> TrainResult:
     try:
         from stable_baselines3.common.logger import configure  # lazy: the optional "rl" extra
 
-        model = _algorithm(config.algo)("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
+        model = _algorithm(config.algo)(config.policy, venv, seed=config.seed, device="cpu", verbose=0, **hyper)
         model.set_logger(configure(str(out / "sb3"), formats))
         progress = config.progress_bar and importlib.util.find_spec("tqdm") and importlib.util.find_spec("rich")
         model.learn(
