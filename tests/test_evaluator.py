@@ -8,13 +8,16 @@ agree to 1e-12 at random times, at the breakpoints themselves and beyond both
 ends, for the planners' trajectories and for arbitrary per-joint pieces.
 """
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from robotraj_gym.planning import Trajectory, lspb, lspb_via
-from robotraj_gym.planning._pieces import merge_joint_pieces
+from robotraj_gym import validation
+from robotraj_gym.planning import Trajectory, _inputs, lspb, lspb_via
+from robotraj_gym.planning._pieces import evaluate_joint_pieces, joint_table, merge_joint_pieces, table_layout
 
 EXAMPLES = settings.default.max_examples
 TOL = 1e-12
@@ -226,3 +229,146 @@ def test_chaining_derivatives_pickling_and_ppoly_keep_the_per_joint_curve():
     np.testing.assert_array_equal(back.sample().q, a.sample().q)
     inside = np.linspace(0.0, 1.5, 77)
     np.testing.assert_allclose(a.to_ppoly()(inside), a.position(inside), atol=1e-12)
+
+
+# ------------------------------------------------- tables the planners make
+def table_from_coefficients(traj, orders=(0, 1, 2)):
+    """The evaluation table derived from the trajectory's own pieces, as a plain Trajectory's first evaluation makes it."""
+    return joint_table(np.asarray(traj.joint_breakpoints), np.asarray(traj.joint_coefficients), orders)
+
+
+@settings(max_examples=2 * EXAMPLES)
+@given(lspb_moves(), st.integers(2, 5), st.integers(0, 2**32 - 1))
+def test_the_tables_lspb_and_lspb_via_make_with_their_pieces_evaluate_like_the_derived_ones(move, p, seed):
+    """lspb and lspb_via compute the evaluation table together with their pieces (one matrix
+    product, no derivation at the first sample); it must evaluate exactly like the table the
+    evaluator derives from the coefficients, sorted or not, and hold the same coefficient rows."""
+    q0, qf, tf, acc = move
+    rng = np.random.default_rng(seed)
+    n = q0.size
+    points = rng.uniform(-2.0, 2.0, (p, n))
+    plans = [lspb(q0, qf, tf=tf, acc=acc), lspb_via(points, durations=rng.uniform(0.5, 2.0, p - 1), acc=400.0)]
+    for traj in plans:
+        made = traj._tables.get((0, 1, 2))
+        if made is None:  # shared breakpoints: the shared evaluator needs no table
+            assert traj.joint_breakpoints.shape[1] == 1 or np.ptp(traj.joint_breakpoints, axis=1).max() == 0.0
+            continue
+        derived = table_from_coefficients(traj)
+        np.testing.assert_array_equal(made.slots_by_piece, derived.slots_by_piece)
+        np.testing.assert_array_equal(made.starts, derived.starts)
+        assert made.rows == derived.rows and made.n == derived.n
+        sorted_times = traj.sample_times(0.005)
+        shuffled = rng.permutation(probe_times(traj, rng).clip(0.0, traj.duration))
+        for t, ascending in ((sorted_times, True), (shuffled, False), (shuffled[:5], False)):
+            for ours, theirs in zip(
+                evaluate_joint_pieces(made, t, ascending=ascending),
+                evaluate_joint_pieces(derived, t, ascending=ascending),
+                strict=True,
+            ):
+                np.testing.assert_array_equal(ours, theirs)
+
+
+def test_table_layout_shares_rows_between_derivatives():
+    """Position and velocity read the same c_1 row, velocity and acceleration the same 2 c_2 row."""
+    op, rows = table_layout(3, (0, 1, 2))
+    assert rows == ((1, 2, 3), (2, 4), (4,))
+    np.testing.assert_array_equal(op, [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 2]])
+    op, rows = table_layout(6, (0, 1, 2, 3))
+    c = np.arange(1.0, 7.0)  # c_0 .. c_5
+    values = op @ c
+    for order, mine in enumerate(rows):
+        expected = [math.perm(j + order, order) * c[j + order] for j in range(6 - order)]
+        np.testing.assert_array_equal(values[np.array(mine) - 1], expected)
+    op, rows = table_layout(2, (0, 3))  # past the degree: one slot of zero
+    assert len(rows[1]) == 1 and not op[rows[1][0] - 1].any()
+
+
+# ------------------------------------------------- the planners' input fast paths
+specials = st.sampled_from([0.0, -0.0, -1.0, 1e-310, 1e200, -1e200, 1e300, np.inf, -np.inf, np.nan])
+entries = st.one_of(st.floats(-5.0, 5.0), st.floats(allow_nan=True, allow_infinity=True), specials)
+
+
+def outcome(check, *args):
+    """What a check returns (the very object when it passes an array through) or raises (type, argument, message)."""
+    try:
+        return ("ok", check(*args))
+    except ValueError as exc:
+        return ("error", type(exc), getattr(exc, "argument", None), str(exc))
+
+
+def same_outcome(ours, theirs, *inputs):
+    """The same exception (type, argument, message), or equal values that are the caller's own
+    objects on both sides or on neither (a fast path passes what it accepts through unchanged)."""
+    assert ours[0] == theirs[0], (ours, theirs)
+    if ours[0] == "error":
+        assert ours[1:] == theirs[1:]
+        return
+    got, expected = ours[1], theirs[1]
+    if not isinstance(expected, tuple):
+        got, expected = (got,), (expected,)
+    for mine, reference, given_value in zip(got, expected, inputs, strict=True):
+        assert type(mine) is type(reference)
+        np.testing.assert_array_equal(mine, reference)
+        assert (mine is given_value) == (reference is given_value)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the reference adds inf and -inf
+@given(st.integers(1, 8).flatmap(lambda n: st.tuples(*[st.lists(entries, min_size=n, max_size=n)] * 2)))
+def test_endpoint_fast_path_accepts_and_rejects_like_validation(pair):
+    q0, qf = np.array(pair[0]), np.array(pair[1])
+    ours, theirs = outcome(_inputs.endpoint_vectors, q0, qf), outcome(validation.endpoints, q0, qf)
+    same_outcome(ours, theirs, q0, qf)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the reference adds inf and -inf
+@given(st.integers(1, 8).flatmap(lambda n: st.lists(entries, min_size=n, max_size=n)))
+def test_magnitude_and_boundary_fast_paths_accept_and_reject_like_validation(values):
+    arr = np.array(values)
+    n = arr.size
+    same_outcome(outcome(_inputs.magnitudes, "acc", arr, n), outcome(validation.positive_per_joint, "acc", arr, n), arr)
+    same_outcome(
+        outcome(_inputs.boundary_values, "v0", arr, n), outcome(validation.scalar_or_per_joint, "v0", arr, n), arr
+    )
+    for scalar in values[:2]:
+        same_outcome(
+            outcome(_inputs.boundary_values, "v0", scalar, n),
+            outcome(validation.scalar_or_per_joint, "v0", scalar, n),
+            scalar,
+        )
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf, 0.0, -2.0])
+@pytest.mark.parametrize("where", [0, 3, 6])
+def test_a_bad_entry_anywhere_in_a_small_limit_vector_is_reported_with_its_index(bad, where):
+    """Python's min() skips a NaN that is not first, so the fast path must not trust it alone."""
+    acc = np.full(7, 2.0)
+    acc[where] = bad
+    with pytest.raises(ValueError, match=rf"acc\[{where}\]") as info:
+        lspb(np.zeros(7), np.ones(7), tf=2.0, acc=acc)
+    assert info.value.argument == "acc"
+    points = np.zeros((3, 7))
+    points[1, where] = bad if not bad or not np.isfinite(bad) else 1.0
+    if not np.isfinite(points).all():
+        with pytest.raises(ValueError, match="points"):
+            lspb_via(points, durations=[1.0, 1.0], acc=10.0)
+    durations = np.array([1.0, 1.0, 1.0])
+    durations[min(where, 2)] = bad
+    with pytest.raises(ValueError, match="durations"):
+        lspb_via(np.zeros((4, 2)), durations=durations, acc=10.0)
+
+
+def test_quintic_ordinary_range_test_agrees_with_the_sums_of_squares_it_replaced():
+    """The rise must be at least sqrt(n) 1e-150 and at most 1e150 in Euclidean norm (max|x| <= |x| <= sqrt(n) max|x|)."""
+    from robotraj_gym.planning.polynomial import _ordinary
+
+    for D, ordinary in (
+        (np.full(4, 1e149), True),
+        (np.full(4, 1e150), False),  # |D| = 2e150
+        (np.full(4, 1.01e-150), True),  # the bound is |D| = sqrt(4) 1e-150
+        (np.full(4, 0.99e-150), False),
+        (np.zeros(4), False),
+    ):
+        assert (_ordinary(1.0, D, (0.0,)) is not None) is ordinary, D
+    # an all-zero boundary vector becomes the float 0.0, a tiny one stays an array
+    values = _ordinary(1.0, np.ones(3), (np.zeros(3), np.full(3, 1e-300)))
+    assert values is not None and values[0] == 0.0 and type(values[0]) is float and isinstance(values[1], np.ndarray)

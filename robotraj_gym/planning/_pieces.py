@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["JointTable", "evaluate_joint_pieces", "joint_table", "merge_joint_pieces"]
+__all__ = ["JointTable", "evaluate_joint_pieces", "joint_table", "merge_joint_pieces", "table_layout", "table_of"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.intp]
@@ -39,29 +39,36 @@ def _readonly(arr: npt.NDArray[np.generic]) -> npt.NDArray[np.generic]:
 
 
 # --------------------------------------------------------------- evaluation
-@functools.lru_cache(maxsize=64)
-def derivative_slots(k: int, orders: tuple[int, ...]) -> tuple[int, ...]:
-    """How many coefficients derivative ``order`` of a degree ``k - 1`` polynomial keeps: k - order, at least one."""
-    return tuple(max(k - order, 1) for order in orders)
-
-
 @functools.cache
-def _table_operator(k: int, orders: tuple[int, ...]) -> FloatArray:
-    """``(sum of slots, k)``: maps a piece's coefficients to those of the derivatives ``orders``, stacked.
+def table_layout(k: int, orders: tuple[int, ...]) -> tuple[FloatArray, tuple[tuple[int, ...], ...]]:
+    """What a :class:`JointTable` of pieces with ``k`` coefficients holds for the derivatives ``orders``.
 
-    Slot ``j`` of derivative ``d`` is ``(j+d)!/j! c_{j+d}`` (``d/dt sum c_j tau^j``
+    Returns the operator ``(u, k)`` mapping a piece's coefficients to the
+    ``u`` distinct coefficient rows the derivatives need, and for every
+    order the rows of its coefficients among the gathered ones (ascending
+    powers; the piece start comes first, so they count from 1). Slot ``j`` of
+    derivative ``d`` is ``(j+d)!/j! c_{j+d}`` (``d/dt sum c_j tau^j``
     applied ``d`` times); a derivative past the degree is one slot of zero.
+    Slots that are the same multiple of the same coefficient share a row
+    (position and velocity both use ``c_1``, velocity and acceleration
+    ``2 c_2``), so fewer rows are gathered.
     """
-    slots = derivative_slots(k, orders)
-    op = np.zeros((sum(slots), k))
-    row = 0
-    for order, count in zip(orders, slots, strict=True):
-        for j in range(count):
-            if j + order < k:
-                op[row + j, j + order] = math.perm(j + order, order)
-        row += count
+    keys: list[tuple[int, int]] = []  # (coefficient, factor); (k, 0) is the zero slot
+    rows = []
+    for order in orders:
+        mine = []
+        for j in range(max(k - order, 1)):
+            key = (j + order, math.perm(j + order, order)) if j + order < k else (k, 0)
+            if key not in keys:
+                keys.append(key)
+            mine.append(1 + keys.index(key))
+        rows.append(tuple(mine))
+    op = np.zeros((len(keys), k))
+    for row, (index, factor) in enumerate(keys):
+        if factor:
+            op[row, index] = factor
     op.setflags(write=False)
-    return op
+    return op, tuple(rows)
 
 
 class JointTable(NamedTuple):
@@ -69,30 +76,44 @@ class JointTable(NamedTuple):
 
     Column ``j * m + p`` of ``slots_by_piece`` is piece ``p`` of joint ``j``
     (joint-major, so a joint's pieces are adjacent); row 0 holds the piece's
-    start time, the next rows the coefficients of every derivative
-    (``slots`` rows each, ascending powers). Rows, not columns, per
+    start time, the next rows the distinct coefficient rows of the
+    derivatives (:func:`table_layout`), and ``rows`` says, per order, which
+    rows hold its coefficients (ascending powers). Rows, not columns, per
     coefficient: the gathered values of one coefficient are then contiguous,
     and numpy's arithmetic on them several times faster than on strided
-    ones. ``starts`` is row 0 on its own, ``last`` the columns of every
-    joint's last piece.
+    ones. ``starts`` is row 0 on its own, and ``bounds`` every piece's end
+    (the next piece's start; past every time for a joint's last piece)
+    followed by ``starts``, for one search.
     """
 
     starts: FloatArray
+    bounds: FloatArray
     slots_by_piece: FloatArray
-    slots: tuple[int, ...]
-    last: IntArray
+    rows: tuple[tuple[int, ...], ...]
     n: int
 
 
 def joint_table(breaks: FloatArray, coeffs: FloatArray, orders: tuple[int, ...]) -> JointTable:
     """The :class:`JointTable` of per-joint pieces ``breaks (m+1, n)``, ``coeffs (m, k, n)`` for ``orders``."""
     m, k, n = coeffs.shape
-    op, slots = _table_operator(k, orders), derivative_slots(k, orders)
-    table = np.empty((1 + op.shape[0], n, m))
-    table[0] = breaks[:-1].T
-    table[1:] = np.matmul(op, coeffs).transpose(1, 2, 0)
-    table = table.reshape(table.shape[0], n * m)
-    return JointTable(table[0], table, slots, _last_columns(n, m), n)
+    op, rows = table_layout(k, orders)
+    table = np.empty((2 + op.shape[0], n, m))
+    table[0] = breaks[1:].T
+    table[0, :, -1] = np.inf
+    table[1] = breaks[:-1].T
+    table[2:] = np.matmul(op, coeffs).transpose(1, 2, 0)
+    return table_of(table, rows)
+
+
+def table_of(table: FloatArray, rows: tuple[tuple[int, ...], ...]) -> JointTable:
+    """The :class:`JointTable` of a C-contiguous ``(2 + u, n, m)`` array: every piece's end (past
+    every time for a joint's last piece), its start, then the coefficient rows of :func:`table_layout`.
+
+    For planners that compute the table of their pieces directly.
+    """
+    r, n, m = table.shape
+    flat = table.reshape(r, n * m)
+    return JointTable(flat[1], flat[:2].reshape(-1), flat[1:], rows, n)
 
 
 @functools.lru_cache(maxsize=64)
@@ -105,16 +126,14 @@ def _gather_sorted(table: JointTable, t: FloatArray) -> FloatArray:
     """``(rows, n * N)``: for sorted times, joint by joint, the table column of the piece each time falls in.
 
     A joint's pieces cover runs of consecutive times, so one ``searchsorted``
-    gives where every run starts and ``repeat`` copies each piece's column
-    along its run, for all joints at once. (Joint j's first piece starts at
-    0, so its run starts at the first time.)
+    of every piece's end and start gives the length of every run, and
+    ``repeat`` copies each piece's column along its run, for all joints at
+    once. (Joint j's first piece starts at 0 and its last ends past every
+    time, so its runs cover all the times.)
     """
-    first = t.searchsorted(table.starts)
-    run = np.empty_like(first)
-    run[:-1] = first[1:]
-    run[table.last] = t.size
-    run -= first
-    return np.repeat(table.slots_by_piece, run, axis=1)
+    found = t.searchsorted(table.bounds)
+    half = found.size // 2
+    return table.slots_by_piece.repeat(np.subtract(found[:half], found[half:]), axis=1)
 
 
 def _gather_compared(table: JointTable, t: FloatArray) -> FloatArray:
@@ -123,7 +142,7 @@ def _gather_compared(table: JointTable, t: FloatArray) -> FloatArray:
     m = table.starts.size // n
     inner = table.starts.reshape(n, 1, m)[:, :, 1:]
     piece = np.add.reduce(inner <= t[:, None], axis=2, dtype=np.intp)  # (n, N)
-    piece += (table.last - (m - 1))[:, None]
+    piece += (_last_columns(n, m) - (m - 1))[:, None]
     gathered: FloatArray = table.slots_by_piece.take(piece.reshape(-1), axis=1)
     return gathered
 
@@ -137,8 +156,9 @@ def evaluate_joint_pieces(table: JointTable, t: FloatArray, *, ascending: bool) 
     zero-width pieces share the instant), as ``searchsorted(...,
     side="right")`` on one joint's breakpoints would say. ``ascending``
     promises sorted times; more than a few unsorted ones are sorted first
-    and put back. The arrays are transposed views: the work runs joint by
-    joint, along time, where numpy's loops are long.
+    and put back. The arrays are transposed views (of one buffer, where an
+    order's only coefficient row is gathered as it is): the work runs joint
+    by joint, along time, where numpy's loops are long.
     """
     n = table.n
     if t.size <= _COMPARE_TIMES:
@@ -153,25 +173,42 @@ def evaluate_joint_pieces(table: JointTable, t: FloatArray, *, ascending: bool) 
         return list(out)
     gathered = gathered.reshape(gathered.shape[0], n, t.size)
     tau = np.subtract(t, gathered[0], out=gathered[0])
-    values = []
-    row = 1
-    for count in table.slots:
-        values.append(_horner(gathered[row : row + count], tau).T)
-        row += count
-    return values
+    if table.rows == _QUADRATIC_ROWS:
+        return _quadratic(gathered, tau)
+    return [_horner(gathered, rows, tau).T for rows in table.rows]
 
 
-def _horner(coeffs: FloatArray, tau: FloatArray) -> FloatArray:
-    """sum_j coeffs[j] tau^j, ``(n, N)``; with one coefficient, a view of it."""
-    top = coeffs.shape[0] - 1
+# Position, velocity and acceleration of pieces of degree 2 (LSPB): the
+# gathered rows are the start, c_0, c_1, c_2 and 2 c_2.
+_QUADRATIC_ROWS = ((1, 2, 3), (2, 4), (4,))
+
+
+def _quadratic(gathered: FloatArray, tau: FloatArray) -> list[FloatArray]:
+    """Position, velocity and acceleration of degree-2 pieces in five operations, in the gathered buffer.
+
+    With u = c_2 tau and w = c_1 + u: position c_0 + w tau, velocity
+    w + u, acceleration 2 c_2 (its gathered row).
+    """
+    c0, c1, c2, acc = gathered[1], gathered[2], gathered[3], gathered[4]
+    u = np.multiply(c2, tau, out=c2)
+    w = np.add(c1, u, out=c1)
+    position = np.multiply(w, tau, out=gathered[0])  # tau is not needed after this
+    position += c0
+    velocity = np.add(w, u, out=u)
+    return [position.T, velocity.T, acc.T]
+
+
+def _horner(gathered: FloatArray, rows: tuple[int, ...], tau: FloatArray) -> FloatArray:
+    """sum_j gathered[rows[j]] tau^j, ``(n, N)``; with one coefficient, a view of its row."""
+    top = len(rows) - 1
     if top == 0:
-        constant: FloatArray = coeffs[0]
+        constant: FloatArray = gathered[rows[0]]
         return constant
-    out: FloatArray = np.multiply(coeffs[top], tau)
-    out += coeffs[top - 1]
+    out: FloatArray = np.multiply(gathered[rows[top]], tau)
+    out += gathered[rows[top - 1]]
     for j in range(top - 2, -1, -1):
         out *= tau
-        out += coeffs[j]
+        out += gathered[rows[j]]
     return out
 
 

@@ -7,16 +7,29 @@ through a via point that ``pass_through`` puts its pseudo via points on.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
+from ._inputs import SMALL
 from .trajectory import FloatArray, owned
 
 __all__ = ["heuristic_rule", "via_points"]
 
 
 def via_points(points: npt.ArrayLike) -> FloatArray:
-    """``points`` as ``(p, n_joints)`` floats with p >= 2; a 1-D list is one joint."""
+    """``points`` as ``(p, n_joints)`` floats with p >= 2, our own copy; a 1-D list is one joint."""
+    if (
+        type(points) is np.ndarray
+        and points.ndim == 2
+        and points.shape[0] >= 2
+        and 0 < points.size <= SMALL
+        and points.dtype == np.float64
+        and math.hypot(*points.ravel().tolist()) < math.inf  # every entry finite
+    ):
+        copied: FloatArray = points.copy()
+        return copied
     arr = owned("points", points)
     if arr.ndim == 1:
         arr = arr[:, None]

@@ -12,10 +12,12 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from ..validation import endpoints, positive, positive_per_joint
+from ..validation import positive
+from ._inputs import endpoint_vectors, largest, magnitudes, spread
+from ._pieces import table_layout, table_of
 from .errors import InfeasibleTrajectoryError, format_pair
 from .results import LSPBTrajectory
-from .trajectory import FloatArray
+from .trajectory import FloatArray, prime_joint_table
 
 __all__ = ["blend_time", "lspb", "minimum_time"]
 
@@ -23,6 +25,9 @@ __all__ = ["blend_time", "lspb", "minimum_time"]
 _BOUND_RTOL = 1e-12
 # Blend times closer than this (relative to tf) are the same instant.
 _SAME_INSTANT = 1e-12
+# Below this x = 4 dist / (acc tf^2), eq. 7.6's tb = x tf / (2 (1 + sqrt(1 - x)))
+# is below tf / 2 by far more than rounding: no clipping needed.
+_NEAR_MINIMUM = 1.0 - 1e-6
 
 
 def _raise_acc_too_small(acc: float, dist: float, tf: float, joint: int, segment: int | None = None) -> None:
@@ -42,30 +47,41 @@ def _raise_acc_too_small(acc: float, dist: float, tf: float, joint: int, segment
     )
 
 
-def _eq76(dist: FloatArray, tf: float, acc: FloatArray, check: bool) -> tuple[FloatArray, FloatArray]:
-    """Blend time tb of eq. 7.6 and the cruise speed acc * tb it gives, per joint.
+def _eq76_rows(delta: FloatArray, dist: FloatArray, tf: float, acc: FloatArray, check: bool, out: FloatArray) -> None:
+    """Signed cruise velocity sign(delta) acc tb and blend time tb of eq. 7.6, per joint, into ``out`` ``(2, n)``.
 
     With r = dist / acc, x = 4 r / tf^2 and h = (1 + sqrt(1 - x)) / 2:
     tb = (r / tf) / h and acc tb = (dist / tf) / h. Dividing before
     multiplying keeps both finite wherever they are representable (acc near
     the float maximum, tf tiny), and the speed never goes through tb, so a tb
-    too small to represent still gives the right cruise line.
+    too small to represent still gives the right cruise line. Both rows are
+    worked on at once, ``[delta, r] / tf / h``, and the clipping that
+    rounding near x = 1 needs is skipped when no x is near 1.
     """
-    r = dist / acc
-    r_per_tf = r / tf
-    x = 4.0 * (r_per_tf / tf)
-    if check and np.maximum.reduce(x) > 1.0 + _BOUND_RTOL:  # the ufunc's reduce: a fraction of x.max()'s cost
-        j = int(np.argmax(x > 1.0 + _BOUND_RTOL))
-        _raise_acc_too_small(float(acc[j]), float(dist[j]), tf, j)
+    np.divide(dist, acc, out=out[1])
+    out[0] = delta
+    out /= tf
+    x = np.divide(out[1], 0.25 * tf)  # 4 (r / tf) / tf: scaling by 4 is exact
+    top = largest(x)  # no NaN: dist is finite, acc finite and > 0
+    if top > 1.0:
+        if check and top > 1.0 + _BOUND_RTOL:
+            j = int(np.argmax(x > 1.0 + _BOUND_RTOL))
+            _raise_acc_too_small(float(acc[j]), float(dist[j]), tf, j)
+        np.minimum(x, 1.0, out=x)
     half_root = np.subtract(1.0, x, out=x)  # (1 + sqrt(1 - x)) / 2, in [1/2, 1]
-    np.maximum(half_root, 0.0, out=half_root)
     np.sqrt(half_root, out=half_root)
     half_root += 1.0
     half_root *= 0.5
-    tb: FloatArray = np.divide(r_per_tf, half_root, out=r_per_tf)
-    np.minimum(tb, 0.5 * tf, out=tb)  # at the minimum acc, rounding must not make the blends overlap
-    speed: FloatArray = np.divide(dist / tf, half_root, out=r)
-    return tb, speed
+    out /= half_root
+    if top > _NEAR_MINIMUM:  # at the minimum acc, rounding must not make the blends overlap
+        np.minimum(out[1], 0.5 * tf, out=out[1])
+
+
+def _eq76(dist: FloatArray, tf: float, acc: FloatArray, check: bool) -> tuple[FloatArray, FloatArray]:
+    """Blend time tb of eq. 7.6 and the cruise speed acc * tb it gives, per joint (:func:`_eq76_rows`)."""
+    out = np.empty((2, dist.size))
+    _eq76_rows(dist, dist, tf, acc, check, out)
+    return out[1], out[0]
 
 
 def blend_time(dist: npt.ArrayLike, tf: float, acc: npt.ArrayLike, *, check: bool = True) -> FloatArray:
@@ -141,41 +157,53 @@ def minimum_time(dist: npt.ArrayLike, acc: npt.ArrayLike, speed: npt.ArrayLike) 
     return durations
 
 
-# Rows: the nine coefficients of eqs. 7.7-7.9 (piece, power) as combinations of
-# [theta_i, theta_f, a, a*tb, a*tb^2]: e.g. piece 1 starts at
-# theta_i + a tb^2 / 2 (eq. 7.4) with slope a tb (eq. 7.3).
-_LSPB_COEFFS = np.array(
-    [
-        [1, 0, 0, 0, 0],  # eq. 7.7: theta_i + a t^2 / 2, 0 <= t <= tb
-        [0, 0, 0, 0, 0],
-        [0, 0, 0.5, 0, 0],
-        [1, 0, 0, 0, 0.5],  # eq. 7.8: linear, local time t - tb
-        [0, 0, 0, 1, 0],
-        [0, 0, 0, 0, 0],
-        [0, 1, 0, 0, -0.5],  # eq. 7.9: theta_f - a (tf - t)^2 / 2, local time t - (tf - tb)
-        [0, 0, 0, 1, 0],
-        [0, 0, -0.5, 0, 0],
-    ]
-)
-_LSPB_COEFFS.setflags(write=False)
+# The planner's numbers, one row each per joint, from which one matrix
+# product gives every piece: [theta_i, theta_f, a, a*tb, tb, a*tb^2, tf]
+# (signed acceleration and cruise velocity, eq. 7.3).
+_Q0, _QF, _ACC, _CRUISE, _TB, _CRUISE_TB, _TF = range(7)
+_N_ROWS = 7
+
+# The derivatives sample() evaluates, for which the table is made with the pieces.
+_SAMPLE_ORDERS = (0, 1, 2)
 
 
-# Per-joint breakpoints [0, tb, tf - tb, tf] as [0, 0, tf, tf] + [0, 1, -1, 0] tb (exact).
-_BREAK_TF = np.array([[0.0], [0.0], [1.0], [1.0]])
-_BREAK_TB = np.array([[0.0], [1.0], [-1.0], [0.0]])
-_BREAK_TF.setflags(write=False)
-_BREAK_TB.setflags(write=False)
+def _piece_matrix() -> FloatArray:
+    """``(rows, 7, 3)``: the :class:`~robotraj_gym.planning._pieces.JointTable` rows of the three
+    pieces (end and start time, then the coefficient rows sample() needs) as combinations of the
+    planner rows. The last piece "ends" at 2 tf, past every time it is evaluated at.
+
+    Pieces (local time from the piece start): eq. 7.7, theta_i + a t^2 / 2
+    from 0; eq. 7.8, the line theta_i + a tb^2 / 2 (eq. 7.4) + a tb t from
+    tb; eq. 7.9, theta_f - a tb^2 / 2 + a tb t - a t^2 / 2 from tf - tb.
+    """
+    coeffs = np.zeros((3, 3, _N_ROWS))  # (piece, power, planner row)
+    coeffs[0, 0, _Q0] = 1.0
+    coeffs[0, 2, _ACC] = 0.5
+    coeffs[1, 0, _Q0], coeffs[1, 0, _CRUISE_TB] = 1.0, 0.5
+    coeffs[1, 1, _CRUISE] = 1.0
+    coeffs[2, 0, _QF], coeffs[2, 0, _CRUISE_TB] = 1.0, -0.5
+    coeffs[2, 1, _CRUISE] = 1.0
+    coeffs[2, 2, _ACC] = -0.5
+    op, _ = table_layout(3, _SAMPLE_ORDERS)
+    table = np.zeros((2 + op.shape[0], _N_ROWS, 3))
+    table[0, _TB, 0] = 1.0  # ends: tb, tf - tb, 2 tf
+    table[0, _TF, 1], table[0, _TB, 1] = 1.0, -1.0
+    table[0, _TF, 2] = 2.0
+    table[1] = np.roll(table[0], 1, axis=1)  # starts: 0, tb, tf - tb
+    table[1, :, 0] = 0.0
+    table[2:] = np.matmul(op, coeffs).transpose(1, 2, 0)
+    return _readonly(table)
 
 
-def _lspb_pieces(
-    q0: FloatArray, qf: FloatArray, tf: float, tb: FloatArray, a: FloatArray, cruise: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Per-joint breakpoints (4, n) and coefficients (3, 3, n) of eqs. 7.7-7.9 (``cruise = a tb``, eq. 7.3)."""
-    n = q0.size
-    breaks = _BREAK_TB * tb
-    breaks += _BREAK_TF * tf
-    basis = np.concatenate((q0, qf, a, cruise, cruise * tb)).reshape(5, n)
-    return breaks, np.matmul(_LSPB_COEFFS, basis).reshape(3, 3, n)
+def _readonly(arr: FloatArray) -> FloatArray:
+    arr.setflags(write=False)
+    return arr
+
+
+_PIECES = _piece_matrix()
+_TABLE_ROWS = table_layout(3, _SAMPLE_ORDERS)[1]
+# Rows 2-4 of the table (1-3 of the gathered ones) are the coefficients c_0, c_1, c_2 themselves.
+assert _TABLE_ROWS[0] == (1, 2, 3)
 
 
 def lspb(
@@ -218,46 +246,71 @@ def lspb(
         For non-finite input, ``tf <= 0``, magnitudes <= 0, shape mismatch,
         or not exactly two of the three parameters.
     """
-    q0, qf = endpoints(q0, qf)
+    q0, qf = endpoint_vectors(q0, qf)
     if (tf is None) + (acc is None) + (v_max is None) != 1:
         given = [name for name, val in (("tf", tf), ("acc", acc), ("v_max", v_max)) if val is not None]
         raise ValueError(f"lspb needs exactly two of tf, acc, v_max; got {given or 'none'}")
     n = q0.size
+    rows = np.empty((_N_ROWS, n))
     shared = None  # whether all joints blend for the same time, when known
     delta = qf - q0
     dist = np.abs(delta)
-    direction = np.sign(delta)
     if tf is not None:
         tf = positive("tf", tf)
         if acc is not None:
-            acc_mag = positive_per_joint("acc", acc, n)
-            tb, speed = _eq76(dist, tf, acc_mag, True)
+            acc_mag = magnitudes("acc", acc, n)
+            _eq76_rows(delta, dist, tf, acc_mag, True, rows[_CRUISE : _TB + 1])
+            np.multiply(np.sign(delta), acc_mag, out=rows[_ACC])
         else:
-            speed = positive_per_joint("v_max", v_max, n)
+            speed = magnitudes("v_max", v_max, n)
             tb, shared = _blend_from_speed(dist, tf, speed)
             # still joints (shared is None) have tb = 0 and no acceleration
             acc_mag = speed / tb if shared is not None else speed / np.where(tb > 0, tb, np.inf)
+            rows[_ACC] = acc_mag
+            rows[_CRUISE] = speed
+            rows[_ACC : _CRUISE + 1] *= np.sign(delta)
+            rows[_TB] = tb
     else:
-        acc_mag = positive_per_joint("acc", acc, n)
-        speed = positive_per_joint("v_max", v_max, n)
-        tf = float(minimum_time(dist, acc_mag, speed).max())
+        acc_mag = magnitudes("acc", acc, n)
+        speed = magnitudes("v_max", v_max, n)
+        tf = largest(minimum_time(dist, acc_mag, speed))
         if tf == 0.0:
             return _standstill(q0)
-        tb, speed = _eq76(dist, tf, acc_mag, False)  # tf >= every joint's own minimum
-    a = direction * acc_mag
-    cruise = direction * speed  # finite: a feasible tf keeps dist / tf below acc tf / 4
-    breaks, coeffs = _lspb_pieces(q0, qf, tf, tb, a, cruise)
+        _eq76_rows(delta, dist, tf, acc_mag, False, rows[_CRUISE : _TB + 1])  # tf >= every joint's own minimum
+        np.multiply(np.sign(delta), acc_mag, out=rows[_ACC])
+    return _trajectory(rows, q0, qf, tf, shared)
+
+
+def _trajectory(rows: FloatArray, q0: FloatArray, qf: FloatArray, tf: float, shared: bool | None) -> LSPBTrajectory:
+    """The plan of eqs. 7.7-7.9 from the signed accelerations, cruise velocities and blend times in ``rows``.
+
+    One matrix product makes the per-joint table the evaluator gathers
+    from; the coefficients are a view of it. Finite, since a feasible tf
+    keeps dist / tf below acc tf / 4.
+    """
+    n = q0.size
+    rows[_Q0] = q0
+    rows[_QF] = qf
+    np.multiply(rows[_CRUISE], rows[_TB], out=rows[_CRUISE_TB])
+    rows[_TF] = tf
+    table = np.matmul(rows.T, _PIECES)  # (table rows, n, 3)
+    rows.setflags(write=False)  # the facts below are views of it, read-only from the start
+    tb = rows[_TB]
+    breaks = np.empty((4, n))
+    breaks[:3] = table[1].T
+    breaks[3] = tf
+    breaks.setflags(write=False)
     if shared is None:
-        shared = n == 1 or float(np.maximum.reduce(tb) - np.minimum.reduce(tb)) <= _SAME_INSTANT * max(tf, 1.0)
-    return LSPBTrajectory.construct_fast(
-        breaks[:, 0].copy() if shared else breaks,
-        coeffs,
-        tb=tb,
-        v_max=cruise,
-        acc=a,
-        tf=tf,
-        blend_intervals=_blends(breaks),
+        shared = n == 1 or spread(tb) <= _SAME_INSTANT * max(tf, 1.0)
+    if shared:
+        shared_breaks = breaks[:, 0].copy()
+        shared_breaks.setflags(write=False)
+    traj = LSPBTrajectory._planned(
+        shared_breaks if shared else breaks,
+        _readonly(table[2:5].transpose(2, 0, 1)),  # (piece, power, joint)
+        (tb, rows[_CRUISE], rows[_ACC], tf, _blends(breaks)),
     )
+    return traj if shared else prime_joint_table(traj, _SAMPLE_ORDERS, table_of(table, _TABLE_ROWS))
 
 
 def _blends(breaks: FloatArray) -> FloatArray:

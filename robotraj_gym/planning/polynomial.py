@@ -13,7 +13,8 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
-from ..validation import InvalidArgumentError, endpoints, in_range, positive, scalar_or_per_joint
+from ..validation import InvalidArgumentError, in_range, positive
+from ._inputs import SMALL, boundary_values, endpoint_vectors, norm
 from .results import PolynomialTrajectory
 from .trajectory import FloatArray
 
@@ -140,7 +141,7 @@ def representable(T: FloatArray, degree: int, scale: FloatArray) -> npt.NDArray[
 # digits lost). The coefficient matrices of _ordinary_cubic/_quintic then hold
 # entries of at most 30 / T^5 <= 3e51, whose products stay finite too.
 _ORDINARY_T = (1e-10, 1e10)
-_ORDINARY_SQUARE = 1e300  # max|x|^2 <= x.x <= n max|x|^2 bounds max|x| by sums of squares
+_ORDINARY_SIZE = 1e150  # max|x| <= |x| <= sqrt(n) max|x| bounds max|x| by the Euclidean norm
 
 
 def _ordinary(T: float, D: FloatArray, others: tuple[float | FloatArray, ...]) -> tuple[float | FloatArray, ...] | None:
@@ -149,19 +150,18 @@ def _ordinary(T: float, D: FloatArray, others: tuple[float | FloatArray, ...]) -
     in the ordinary range (above); None when they are not."""
     if not _ORDINARY_T[0] <= T <= _ORDINARY_T[1]:
         return None
-    rise = float(np.vdot(D, D))  # vdot: no overflow warning
-    if not D.size / _ORDINARY_SQUARE <= rise <= _ORDINARY_SQUARE:
+    if not math.sqrt(D.size) / _ORDINARY_SIZE <= norm(D) <= _ORDINARY_SIZE:
         return None
     values = list(others)
     for i, v in enumerate(others):
-        if type(v) is float:
-            if abs(v) > 1e150:
+        if isinstance(v, float):  # a Python float: boundary_values gives no numpy scalars
+            if abs(v) > _ORDINARY_SIZE:
                 return None
             continue
-        size = float(np.vdot(v, v))
-        if not size <= _ORDINARY_SQUARE:
+        size = norm(v)
+        if not size <= _ORDINARY_SIZE:
             return None
-        if size == 0.0 and not np.count_nonzero(v):  # a tiny vector's squares can underflow
+        if size == 0.0 and (v.size <= SMALL or not np.count_nonzero(v)):  # squares can underflow in vdot
             values[i] = 0.0
     return tuple(values)
 
@@ -310,10 +310,10 @@ def cubic(
     the acceleration is linear in time and jumps at the ends. Each joint is a
     column; a scalar is one joint. The result's ``tf`` is the duration.
     """
-    q0, qf = endpoints(q0, qf)
+    q0, qf = endpoint_vectors(q0, qf)
     n = q0.size
     tf = positive("tf", tf)
-    ends: tuple[float | FloatArray, ...] = (scalar_or_per_joint("v0", v0, n), scalar_or_per_joint("vf", vf, n))
+    ends: tuple[float | FloatArray, ...] = (boundary_values("v0", v0, n), boundary_values("vf", vf, n))
     v0, vf = ends
     D = qf - q0
     ordinary = _ordinary(tf, D, ends)
@@ -322,7 +322,7 @@ def cubic(
     else:
         require_representable("tf", tf, 3, ((D, 0), (v0, 1), (vf, 1)))
         coeffs = cubic_coefficients(q0, qf, v0, vf, tf)
-    return PolynomialTrajectory.construct_fast(np.array([0.0, tf]), coeffs[None], tf=tf)
+    return _one_piece(tf, coeffs)
 
 
 def quintic(
@@ -339,11 +339,11 @@ def quintic(
     Position, velocity and acceleration are met at both ends, so a
     trajectory built from quintics can have continuous acceleration.
     """
-    q0, qf = endpoints(q0, qf)
+    q0, qf = endpoint_vectors(q0, qf)
     n = q0.size
     tf = positive("tf", tf)
     ends: tuple[float | FloatArray, ...] = tuple(
-        scalar_or_per_joint(name, value, n) for name, value in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af))
+        boundary_values(name, value, n) for name, value in (("v0", v0), ("vf", vf), ("a0", a0), ("af", af))
     )
     v0, vf, a0, af = ends
     D = qf - q0
@@ -353,4 +353,11 @@ def quintic(
     else:
         require_representable("tf", tf, 5, ((D, 0), (v0, 1), (vf, 1), (a0, 2), (af, 2)))
         coeffs = quintic_coefficients(q0, qf, v0, vf, a0, af, tf)
-    return PolynomialTrajectory.construct_fast(np.array([0.0, tf]), coeffs[None], tf=tf)
+    return _one_piece(tf, coeffs)
+
+
+def _one_piece(tf: float, coeffs: FloatArray) -> PolynomialTrajectory:
+    breaks = np.array([0.0, tf])
+    breaks.setflags(write=False)
+    coeffs.setflags(write=False)
+    return PolynomialTrajectory._planned(breaks, coeffs[None], (tf,))

@@ -231,12 +231,19 @@ class Trajectory:
     # Names of the planner facts a subclass carries: each is a read-only
     # property backed by the attribute "_" + name.
     _FACTS: ClassVar[tuple[str, ...]] = ()
+    # The same names as a set, made once per class for construct_fast's check.
+    _FACT_SET: ClassVar[frozenset[str]] = frozenset()
+    _FACT_ATTRS: ClassVar[tuple[str, ...]] = ()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._FACT_SET = frozenset(cls._FACTS)
+        cls._FACT_ATTRS = tuple("_" + name for name in cls._FACTS)
 
     # The curve as built: breakpoints (m+1,) shared or (m+1, n) per joint.
     _breaks: FloatArray
     _coeffs: FloatArray
     _per_joint: bool
-    _inner: FloatArray
     _duration: float
     # evaluation tables by derivative orders, and the merged form once asked for
     _eval_cache: dict[tuple[int, ...], FloatArray]
@@ -271,6 +278,20 @@ class Trajectory:
         self._set_facts(facts)
         return self
 
+    @classmethod
+    def _planned(cls: type[_T], breakpoints: FloatArray, coefficients: FloatArray, facts: tuple[object, ...]) -> _T:
+        """:meth:`construct_fast` for the planners: the facts in :attr:`_FACTS` order, arrays already read-only.
+
+        Nothing is checked, copied or frozen: the planner builds every array
+        (views of arrays it made read-only first) and passes the facts in
+        order, so none of construct_fast's per-fact work is repeated on the
+        hot path.
+        """
+        self = cls.__new__(cls)
+        self._set_curve(breakpoints, coefficients, frozen=True)
+        self.__dict__.update(zip(cls._FACT_ATTRS, facts, strict=True))
+        return self
+
     @staticmethod
     def from_ppoly(ppoly: PPoly) -> Trajectory:
         """The curve of a :class:`scipy.interpolate.PPoly` as a plain :class:`Trajectory`.
@@ -298,18 +319,20 @@ class Trajectory:
             )
         return Trajectory(ppoly.x, np.transpose(c[::-1], (1, 0, 2)))
 
-    def _set_curve(self, breaks: FloatArray, coeffs: FloatArray) -> None:
-        self._breaks = _readonly(breaks)
-        self._coeffs = _readonly(coeffs)
-        self._per_joint = breaks.ndim == 2
-        self._inner = breaks[1:-1]
-        self._duration = float(breaks[-1, 0] if self._per_joint else breaks[-1])
+    def _set_curve(self, breaks: FloatArray, coeffs: FloatArray, *, frozen: bool = False) -> None:
+        if not frozen:
+            breaks.setflags(write=False)
+            coeffs.setflags(write=False)
+        self._breaks = breaks
+        self._coeffs = coeffs
+        self._per_joint = per_joint = breaks.ndim == 2
+        self._duration = float(breaks[-1, 0] if per_joint else breaks[-1])
         self._eval_cache = {}
         self._tables = {}
         self._merged = None
 
     def _check_fact_names(self, facts: Mapping[str, object]) -> None:
-        if facts.keys() == set(self._FACTS):
+        if facts.keys() == self._FACT_SET:
             return
         missing = [name for name in self._FACTS if name not in facts]
         unknown = [name for name in facts if name not in self._FACTS]
@@ -437,7 +460,7 @@ class Trajectory:
             # transposed view, spares transposing the powers into a copy
             single: FloatArray = np.matmul(coeffs[0].T, _power_rows(t, k)).T
             return single
-        piece = self._inner.searchsorted(t, side="right")
+        piece = self._breaks[1:-1].searchsorted(t, side="right")
         tau = t - self._breaks[piece]
         if t.size < _TIMES_PER_RUN * m or not (ascending or (t[1:] >= t[:-1]).all()):
             return _horner_gathered(coeffs[piece], tau)
@@ -493,8 +516,10 @@ class Trajectory:
         if self._duration == 0.0:
             return np.zeros(1)
         if self._duration - grid[-1] > _MIN_LAST_STEP * dt or steps == 0:
-            return np.append(grid, self._duration)
-        times: FloatArray = grid.copy()
+            times: FloatArray = np.empty(steps + 2)
+            times[:-1] = grid
+        else:
+            times = grid.copy()
         times[-1] = self._duration
         return times
 
@@ -573,6 +598,20 @@ class Trajectory:
         breaks, coeffs = self._merged_curve()
         c = np.transpose(coeffs[:, ::-1, :], (1, 0, 2))
         return PPoly(c, breaks, extrapolate=False)
+
+
+def prime_joint_table(traj: _T, orders: tuple[int, ...], table: JointTable) -> _T:
+    """``traj`` with the evaluation table of its per-joint pieces for ``orders`` already made.
+
+    For planners that compute the table together with the pieces (one
+    matrix product for both) instead of having the first evaluation derive
+    it from the coefficients; ``table`` must be what
+    :func:`~robotraj_gym.planning._pieces.joint_table` would make of them,
+    except that a joint's last piece may "end" at any time past the
+    duration (the evaluator clips times to it) instead of at infinity.
+    """
+    traj._tables[orders] = table
+    return traj
 
 
 def _horner_gathered(coeffs: FloatArray, tau: FloatArray) -> FloatArray:

@@ -14,6 +14,7 @@ flat list of ``p`` numbers is one joint.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import NamedTuple
@@ -22,11 +23,13 @@ import numpy as np
 import numpy.typing as npt
 
 from ..validation import finite, positive, positive_array, positive_per_joint
+from ._inputs import SMALL
+from ._pieces import table_layout, table_of
 from ._via_common import heuristic_rule, via_points
 from .errors import InfeasibleTrajectoryError, format_pair
 from .lspb import minimum_time
 from .results import LSPBViaTrajectory
-from .trajectory import FloatArray, owned
+from .trajectory import FloatArray, owned, prime_joint_table
 
 __all__ = ["lspb_via"]
 
@@ -41,6 +44,11 @@ _PSEUDO_FRACTION = 0.25
 
 # --------------------------------------------------------------------------- input
 def _segment_durations(durations: npt.ArrayLike, p: int) -> FloatArray:
+    if type(durations) is np.ndarray and durations.shape == (p - 1,) and durations.dtype == np.float64 and p <= SMALL:
+        entries = durations.tolist()
+        if math.hypot(*entries) < math.inf and min(entries) > 0.0:  # finite (no NaN), then every entry > 0
+            copied: FloatArray = durations.copy()
+            return copied
     t_d = owned("durations", durations)
     if t_d.shape != (p - 1,):
         raise ValueError(f"durations must have one entry per segment, shape ({p - 1},), got shape {t_d.shape}")
@@ -50,7 +58,9 @@ def _segment_durations(durations: npt.ArrayLike, p: int) -> FloatArray:
 def _acceleration_magnitudes(acc: npt.ArrayLike, p: int, n: int) -> FloatArray:
     """``acc`` as magnitudes per point and joint ``(p, n)``: scalar, per joint ``(n,)`` or ``(p, n)``."""
     if isinstance(acc, (int, float)) and not isinstance(acc, bool):
-        return np.full((p, n), positive("acc", acc, what="a magnitude"))
+        out = np.empty((p, n))
+        out.fill(positive("acc", acc, what="a magnitude"))
+        return out
     arr = finite("acc", acc)
     if arr.ndim == 0 or arr.shape == (n,):
         out = np.empty((p, n))
@@ -72,39 +82,50 @@ class _Plan(NamedTuple):
     tb: FloatArray  # (P, n) blend durations
     t_linear: FloatArray  # (P-1, n) linear durations, negative where blends overlap
     reach: FloatArray  # (P-1, n) segments that start or end at rest: 2 D / (a t_d^2), must be <= 1; zero elsewhere
+    padded: FloatArray  # (P+1, n) v with the rest before and after the motion: v is padded[1:-1]
 
 
 # The segments that start or end at rest.
 _END_SEGMENTS = np.array([0, -1])
+# The largest reach ratio that counts as feasible.
+_REACH = 1.0 + _BOUND_RTOL
+
+# The derivatives sample() evaluates, for which the table is made with the pieces,
+# and the rows of that table the evaluator reads for them.
+_SAMPLE_ORDERS = (0, 1, 2)
+_TABLE_ROWS = table_layout(3, _SAMPLE_ORDERS)[1]
 
 
-def _cruise_speed(dist: FloatArray, t_d: FloatArray, reach: FloatArray) -> FloatArray:
-    """The speed a t_b of eq. 7.6 in a form that needs no a: 2 D / (t_d (1 + sqrt(1 - x))).
+def _cruise_speed(dist_per_t: FloatArray, reach: FloatArray) -> FloatArray:
+    """The speed a t_b of eq. 7.6 in a form that needs no a: 2 D / (t_d (1 + sqrt(1 - x))), from D / t_d.
 
     ``lspb.blend_time`` writes eq. 7.6 as t_b = 2 D / (a t_f (1 + sqrt(1 - x)))
     with the reach ratio x = 4 D / (a t_f^2); times a, the speed. Dividing D
-    by t_d first keeps it finite for the tiny segments that v_max timing
-    gives tiny moves. Where x > 1 the move is infeasible: the root is
+    by t_d first (the caller's ``dist_per_t``) keeps it finite for the tiny
+    segments that v_max timing gives tiny moves; it is then divided by
+    (1 + sqrt(1 - x)) / 2, which is the same. Where x > 1 the move is infeasible: the root is
     clipped so the numbers stay finite, and the caller reports the joint.
     """
     root = np.subtract(1.0, reach)
     np.maximum(root, 0.0, out=root)
     np.sqrt(root, out=root)
     root += 1.0
-    speed: FloatArray = np.divide(2.0 * dist / t_d, root, out=root)
+    root *= 0.5
+    speed: FloatArray = np.divide(dist_per_t, root, out=root)
     return speed
 
 
-def _half_lspb_speed(dist: FloatArray, t_d: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Cruise speed of Craig's first (or, mirrored, last) segment, and its reach ratio.
+def _half_lspb_speed(dist: FloatArray, t_d: FloatArray, acc: FloatArray, reach: FloatArray) -> FloatArray:
+    """Cruise speed of Craig's first (or, mirrored, last) segment; its reach ratio goes into ``reach``.
 
     The first segment accelerates from rest for t_1 and then follows the line
     that reaches the next point at t_d: t_1 = t_d - sqrt(t_d^2 - 2 D / a).
     That is the first half of a single LSPB moving 2 D in 2 t_d, so eq. 7.6
     gives it, with reach ratio 2 D / (a t_d^2) <= 1.
     """
-    reach = 2.0 * (dist / t_d) / (acc * t_d)
-    return _cruise_speed(dist, t_d, reach), reach
+    dist_per_t = dist / t_d
+    np.divide(2.0 * dist_per_t, acc * t_d, out=reach)
+    return _cruise_speed(dist_per_t, reach)
 
 
 def _single_segment_speed(
@@ -117,70 +138,95 @@ def _single_segment_speed(
     so eq. 7.6 again, with reach ratio 4 D / (a_h t_d^2) <= 1.
     """
     acc = 2.0 * acc_start * acc_end / (acc_start + acc_end)
-    reach = 4.0 * (dist / t_d) / (acc * t_d)
-    return _cruise_speed(dist, t_d, reach), reach
+    dist_per_t = dist / t_d
+    reach = 4.0 * dist_per_t / (acc * t_d)
+    return _cruise_speed(dist_per_t, reach), reach
+
+
+def _ends(segments: int) -> slice:
+    """The first and last of ``segments`` rows as a slice (a view, no copy); the only one for one segment."""
+    return slice(0, None, segments - 1) if segments > 1 else slice(0, 1)
 
 
 def _linear_velocities(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Velocities v (P-1, n) of the linear segments and the end segments' reach ratios.
+    """Velocities of the linear segments, padded with the rest at both ends ``(P+1, n)``, and the
+    end segments' reach ratios ``(P-1, n)``.
 
     Interior segments: v_jk = (q_k - q_j) / t_djk. The first and last
     segments also contain a whole blend, so they move faster
-    (docs/reference.md, ``#first-and-last-segments``).
+    (docs/reference.md, ``#first-and-last-segments``). Row k + 1 of the
+    padded array is segment k; rows 0 and P are the zero velocity before
+    and after the motion, so the velocity change at every blend is one
+    difference (:func:`_blend_durations`).
     """
     D = q[1:] - q[:-1]
-    ends = _END_SEGMENTS if D.shape[0] > 1 else _END_SEGMENTS[:1]
-    if t_d.min() > 0.0:
-        v = D / t_d[:, None]
+    segments = D.shape[0]
+    ends = _ends(segments)
+    padded = np.zeros((segments + 2, D.shape[1]))
+    v = padded[1:-1]
+    if min(t_d.tolist()) > 0.0:
+        np.divide(D, t_d[:, None], out=v)
         t_end = t_d[ends, None]
     else:  # only the v_max timing yields zero-length segments, and only where nothing moves
         moving = t_d > 0.0
-        v = np.divide(D, t_d[:, None], out=np.zeros_like(D), where=moving[:, None])
+        np.divide(D, t_d[:, None], out=v, where=moving[:, None])
         t_end = np.where(moving[ends], t_d[ends], 1.0)[:, None]  # any stand-in for a length that moves nothing
-    reach = np.zeros_like(D)
+    reach = np.zeros(D.shape)
     rise = D[ends]
-    if D.shape[0] == 1:
+    if segments == 1:
         speed, reach[0] = _single_segment_speed(np.abs(rise[0]), t_end[0], acc[0], acc[1])
     else:
-        speed, reach[ends] = _half_lspb_speed(np.abs(rise), t_end, acc[ends])
-    v[ends] = np.copysign(speed, rise)
-    return v, reach
+        speed = _half_lspb_speed(np.abs(rise), t_end, acc[_ends(segments + 1)], reach[ends])  # first, last point
+    np.copysign(speed, rise, out=v[ends])
+    return padded, reach
 
 
-def _blend_durations(v: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _blend_durations(padded: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Velocity change (P, n) at every blend and its duration t_k = abs(v_kl - v_jk) / abs(a_k).
 
     The arm starts and ends at rest, so the first blend goes from 0 and the
-    last one to 0: the same rule covers Craig's t_1 and t_n.
+    last one to 0: the same rule covers Craig's t_1 and t_n, one difference
+    of the padded velocities (:func:`_linear_velocities`).
     """
-    dv = np.empty((v.shape[0] + 1, v.shape[1]))
-    dv[0] = v[0]
-    np.subtract(v[1:], v[:-1], out=dv[1:-1])
-    np.negative(v[-1], out=dv[-1])
+    dv = np.subtract(padded[1:], padded[:-1])
     tb = np.abs(dv)
     tb /= acc
     return dv, tb
 
 
+@functools.lru_cache(maxsize=64)
+def _halves(points: int) -> FloatArray:
+    """``(P, 1)``: 1/2 of every blend counts towards each of its segments, the whole first and last blend."""
+    weights = np.full((points, 1), 0.5)
+    weights[[0, -1]] = 1.0
+    weights.setflags(write=False)
+    return weights
+
+
 def _time_in_blends(tb: FloatArray) -> FloatArray:
     """How long each segment spends blending (P-1, n): t_j/2 + t_k/2, whole blends at the ends."""
-    taken = tb[:-1] + tb[1:]
-    taken[0] += tb[0]
-    taken[-1] += tb[-1]
-    taken *= 0.5
+    part = tb * _halves(tb.shape[0])
+    taken: FloatArray = np.add(part[:-1], part[1:], out=part[:-1])
     return taken
 
 
 def _linear_durations(t_d: FloatArray, tb: FloatArray) -> FloatArray:
     """t_jk = t_djk - t_j / 2 - t_k / 2, with whole blends in the first and last segments."""
-    t_linear: FloatArray = np.subtract(t_d[:, None], _time_in_blends(tb))
+    taken = _time_in_blends(tb)
+    t_linear: FloatArray = np.subtract(t_d[:, None], taken, out=taken)
     return t_linear
 
 
 def _craig_plan(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> _Plan:
-    v, reach = _linear_velocities(q, t_d, acc)
-    dv, tb = _blend_durations(v, acc)
-    return _Plan(v, dv, tb, _linear_durations(t_d, tb), reach)
+    padded, reach = _linear_velocities(q, t_d, acc)
+    dv, tb = _blend_durations(padded, acc)
+    return _Plan(padded[1:-1], dv, tb, _linear_durations(t_d, tb), reach, padded)
+
+
+def _surely_feasible(plan: _Plan, t_d: FloatArray) -> bool:
+    """No :func:`_violations`, in two reductions (NaN makes both fail, so it takes the full check)."""
+    slack = plan.t_linear + _BOUND_RTOL * t_d[:, None]
+    return bool(np.minimum.reduce(slack, axis=None) >= 0.0 and np.maximum.reduce(plan.reach, axis=None) <= _REACH)
 
 
 def _violations(plan: _Plan, t_d: FloatArray) -> npt.NDArray[np.bool_]:
@@ -245,8 +291,9 @@ def _durations_for_speed(q: FloatArray, speed: FloatArray, acc: FloatArray) -> F
     needed = dist / speed
     needed[_END_SEGMENTS] = _end_segment_time(dist[_END_SEGMENTS], speed, acc[_END_SEGMENTS])
     t_d = needed.max(axis=1)
-    v, _ = _linear_velocities(q, t_d, acc)
-    dv, _ = _blend_durations(v, acc)
+    padded, _ = _linear_velocities(q, t_d, acc)
+    dv, _ = _blend_durations(padded, acc)
+    v = padded[1:-1]
     longest_blend = np.abs(dv)  # |v_out - v_in|, then the larger of it, |v_in| and |v_out|
     speeds = np.abs(v)
     np.maximum(longest_blend[1:], speeds, out=longest_blend[1:])
@@ -301,15 +348,20 @@ def _with_pseudo_points(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> _Exp
 def _pieces(
     q: FloatArray, times: FloatArray, plan: _Plan, acc: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Per-joint breakpoints (P, 2, n) and coefficients (2P-1, 3, n): blend, line, blend, ..., blend.
+    """Per-joint breakpoints (P, 2, n), the evaluation table of the pieces (blend, line, blend, ...,
+    blend) and the signed blend accelerations (P, n).
 
     ``breaks[k]`` is the [start, end] of the blend at point k; read row by
     row it is every joint's breakpoints. Interior blends are centred on
     their point's time; the first starts at 0 and the last ends at the total
     time. A blend at q_k starts on the incoming line at q_k - v_in t_k / 2
     and leaves on the outgoing one at q_k + v_out t_k / 2 (for the first and
-    last blends too, since they start and end at rest). Also returns the
-    signed blend accelerations (P, n).
+    last blends too, since they start and end at rest).
+
+    The table ``(6, n, 2P-1)`` is what :func:`~robotraj_gym.planning._pieces.joint_table`
+    makes for position, velocity and acceleration (every piece's end and
+    start, c_0, c_1, c_2, 2 c_2), written directly: the coefficients
+    ``(2P-1, 3, n)`` are a view of it.
     """
     P, n = q.shape
     total = times[-1]
@@ -328,16 +380,24 @@ def _pieces(
 
     signed_acc = np.sign(plan.dv)
     signed_acc *= acc
-    coeffs = np.zeros((2 * P - 1, 3, n))
-    blends, lines = coeffs[0::2], coeffs[1::2]
-    blends[1:, 1] = plan.v  # the first blend starts at rest
-    np.multiply(blends[:, 1], half, out=blends[:, 0])
-    np.subtract(q, blends[:, 0], out=blends[:, 0])
-    np.multiply(signed_acc, 0.5, out=blends[:, 2])
-    lines[:, 1] = plan.v
-    np.multiply(plan.v, half[:-1], out=lines[:, 0])
-    lines[:, 0] += q[:-1]
-    return breaks, coeffs, signed_acc
+    table = np.empty((6, n, 2 * P - 1))
+    ends, starts, c0, c1, c2, acc2 = table[0], table[1], table[2], table[3], table[4], table[5]
+    ends[:, :-1] = starts[:, 1:] = flat[1:-1].T
+    ends[:, -1] = np.inf  # past every time: the last piece takes the rest
+    starts[:, 0] = 0.0
+    blends, lines = slice(0, None, 2), slice(1, None, 2)
+    v_in = plan.padded[:-1]  # into every blend, from rest for the first
+    shift = v_in * half
+    c0[:, blends] = np.subtract(q, shift, out=shift).T
+    c1[:, blends] = v_in.T
+    acc2[:, blends] = signed_acc.T
+    shift = plan.v * half[:-1]
+    shift += q[:-1]
+    c0[:, lines] = shift.T
+    c1[:, lines] = plan.v.T
+    acc2[:, lines] = 0.0
+    np.multiply(acc2, 0.5, out=c2)
+    return breaks, table, signed_acc
 
 
 # ------------------------------------------------------------------- messages
@@ -507,36 +567,32 @@ def lspb_via(
     expanded = _with_pseudo_points(q, t_d, acc_mag) if pass_through and p > 2 else None
     plan_q, plan_t_d, plan_acc = (q, t_d, acc_mag) if expanded is None else expanded[:3]
     plan = _craig_plan(plan_q, plan_t_d, plan_acc)
-    bad = _violations(plan, plan_t_d)
-    if bad.any():
-        _raise_infeasible(plan_q, plan_t_d, plan_acc, plan, bad, expanded)
-    plan = plan._replace(t_linear=np.maximum(plan.t_linear, 0.0))
+    if not _surely_feasible(plan, plan_t_d):
+        bad = _violations(plan, plan_t_d)
+        if bad.any():
+            _raise_infeasible(plan_q, plan_t_d, plan_acc, plan, bad, expanded)
+    np.maximum(plan.t_linear, 0.0, out=plan.t_linear)
     times = np.zeros(plan_q.shape[0])
-    np.cumsum(plan_t_d, out=times[1:])
-    breaks, coeffs, signed_acc = _pieces(plan_q, times, plan, plan_acc)
+    np.add.accumulate(plan_t_d, out=times[1:])
+    breaks, table, signed_acc = _pieces(plan_q, times, plan, plan_acc)
     corners: slice | npt.NDArray[np.intp]
     if expanded is None:
         via_times, corners = times, slice(1, -1)
     else:
         via_times, corners = np.concatenate([[0.0], np.cumsum(t_d)]), expanded.real[1:-1]
     # at T_k an interior blend is at its middle, off the point by abs(a_k) t_k^2 / 8
-    via_error = float((np.abs(plan.dv[corners]) * plan.tb[corners]).max()) / 8.0 if p > 2 else 0.0
+    via_error = float(np.maximum.reduce(np.abs(plan.dv[corners]) * plan.tb[corners], axis=None)) / 8.0 if p > 2 else 0.0
     # joints blend for their own times: each keeps its own breakpoints (one joint: shared ones)
+    for arr in (breaks, table, plan.tb, plan.t_linear, plan.v, signed_acc, t_d, via_times, plan_q, times):
+        arr.setflags(write=False)  # the facts, and the views made of them below, are read-only
     joint_breaks = breaks.reshape(-1, n)
-    return LSPBViaTrajectory.construct_fast(
-        joint_breaks[:, 0].copy() if n == 1 else joint_breaks,
-        coeffs,
-        tb=plan.tb,
-        t_linear=plan.t_linear,
-        v=plan.v,
-        acc=signed_acc,
-        durations=t_d,
-        via_times=via_times,
-        via_error=via_error,
-        points=plan_q,
-        point_times=times,
-        blend_intervals=breaks,
-    )
+    if n == 1:
+        joint_breaks = joint_breaks[:, 0].copy()
+        joint_breaks.setflags(write=False)
+    coeffs = table[2:5].transpose(2, 0, 1)  # (piece, power, joint)
+    facts = (plan.tb, plan.t_linear, plan.v, signed_acc, t_d, via_times, via_error, plan_q, times, breaks)
+    traj = LSPBViaTrajectory._planned(joint_breaks, coeffs, facts)
+    return traj if n == 1 else prime_joint_table(traj, _SAMPLE_ORDERS, table_of(table, _TABLE_ROWS))
 
 
 def _stretch_for_pseudo_points(q: FloatArray, t_d: FloatArray, acc: FloatArray, speed: FloatArray) -> FloatArray:
