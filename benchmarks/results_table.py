@@ -18,6 +18,8 @@ ROWS = (
     ("baseline-straight.json", "straight"),
     ("baseline-random.json", "random"),
     ("baseline-heuristic.json", "heuristic"),
+    ("baseline-cem.json", "cem (search on the episode's rewards)"),
+    ("baseline-oracle.json", "oracle (wider search: what is achievable)"),
 )
 
 

@@ -20,8 +20,8 @@ train_and_evaluate() {  # env id, run name, timesteps, extra train args...
     robotraj evaluate --model "$RUNS/$name/model.zip" --episodes 100 --seed 0 --env-kwargs '{"physics": true}' --json "$RUNS/$name/eval-physics.json"
 }
 
-baselines() {  # env id, run name (the baselines' JSON goes beside that run's)
-    for baseline in straight random heuristic; do
+baselines() {  # env id, run name (the baselines' JSON goes beside that run's); cem and oracle search per episode
+    for baseline in straight random heuristic cem oracle; do
         robotraj evaluate --baseline "$baseline" --env "$1" --episodes 100 --seed 0 --env-kwargs "$KIN" --json "$RUNS/$2/baseline-$baseline.json"
     done
 }

@@ -435,41 +435,91 @@ def _json_object(text: str) -> dict:
     return value
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def _train(args: argparse.Namespace) -> int:
     from .apps.training import train  # lazy: Gymnasium, PyBullet, stable-baselines3 (the rl extra)
-    from .rl import TrainConfig  # lazy: Gymnasium and PyBullet
+    from .rl import RllibConfigError, RllibSettings, RllibUnavailable, TrainConfig  # lazy: Gymnasium and PyBullet
+    from .rl.config import HyperparameterError  # lazy: as above
 
-    config = TrainConfig(
-        env_id=args.env,
-        algo=args.algo,
-        timesteps=args.timesteps,
-        seed=args.seed,
-        n_envs=args.n_envs,
-        out=args.out,
-        env_kwargs=args.env_kwargs,
-        physics=args.physics,
-        eval_every=args.eval_every,
-        eval_episodes=args.eval_episodes,
-        hyperparams=args.hyperparams,
-        progress_bar=not args.no_progress,
+    rllib_asked = args.ray_address is not None or args.env_runners is not None
+    try:
+        rllib = RllibSettings(args.ray_address, args.env_runners, args.hyperparams) if rllib_asked else None
+        if args.engine == "rllib":
+            rllib = rllib or RllibSettings(hyperparams=args.hyperparams)
+        config = TrainConfig(
+            env_id=args.env,
+            algo=args.algo or ("ppo" if args.engine == "rllib" else "sac"),
+            timesteps=args.timesteps or 0,  # 0: the hyperparameter entry's n_timesteps
+            seed=args.seed,
+            n_envs=args.n_envs or 0,
+            conf_file=args.conf_file,
+            out=args.out,
+            env_kwargs=args.env_kwargs,
+            physics=args.physics,
+            eval_every=args.eval_every,
+            eval_episodes=args.eval_episodes,
+            hyperparams={} if args.engine == "rllib" else args.hyperparams,  # rllib's are RLlib's names
+            progress_bar=not args.no_progress,
+        )
+        result = train(config, engine=args.engine, rllib=rllib)
+    except (RllibConfigError, RllibUnavailable, HyperparameterError) as exc:
+        print(f"robotraj train: {exc}", file=sys.stderr)
+        return 2
+    print(
+        f"trained {config.algo} ({args.engine}) on {config.env_id} for {config.timesteps} steps in {result.wall_seconds:.0f} s"
     )
-    result = train(config)
-    print(f"trained {config.algo} on {config.env_id} for {config.timesteps} steps in {result.wall_seconds:.0f} s")
     print(f"held-out success at the end: {100 * result.final_success:.0f}%")
     print(f"wrote {result.model_path}, {result.config_path}, {result.curve_csv}, {result.curve_png}")
     return 0
 
 
 def _add_train(sub) -> None:
-    p = sub.add_parser("train", help="train a stable-baselines3 agent on a RoboTraj env")
+    p = sub.add_parser("train", help="train an agent on a RoboTraj env (stable-baselines3, or Ray RLlib)")
     p.add_argument("--env", default="RoboTraj/ViaPoint2R-v0", help="Gymnasium id (default RoboTraj/ViaPoint2R-v0)")
-    p.add_argument("--algo", choices=("ppo", "sac", "td3"), default="sac", help="default sac (the tuned one)")
-    p.add_argument("--timesteps", type=int, default=60_000, help="environment steps (default 60000)")
+    p.add_argument(
+        "--engine",
+        choices=("sb3", "rllib"),
+        default="sb3",
+        help="sb3: stable-baselines3 (default); rllib: Ray RLlib, local or on a cluster (the rllib extra, docs/rllib.md)",
+    )
+    p.add_argument(
+        "--algo", choices=("ppo", "sac", "td3"), default=None, help="default sac on sb3 (the tuned one), ppo on rllib"
+    )
+    p.add_argument(
+        "--timesteps",
+        type=_positive_int,
+        default=None,
+        help="environment steps (default: the hyperparameter file's n_timesteps, 60000 for sac)",
+    )
+    p.add_argument(
+        "--conf-file",
+        default=None,
+        help="hyperparameters in the RL Zoo format (default: robotraj_gym/rl/hyperparams/<algo>.yml)",
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--n-envs", type=int, default=1, help="parallel envs (SubprocVecEnv when > 1; default 1)")
+    p.add_argument(
+        "--n-envs",
+        type=_positive_int,
+        default=None,
+        help="parallel envs (sb3: SubprocVecEnv when > 1; rllib: env runners when > 1; default: the file's, else 1)",
+    )
     p.add_argument("--out", default="runs/viapoint2r", help="folder for model, config and learning curve")
     p.add_argument("--env-kwargs", type=_json_object, default={}, help="JSON object passed to gymnasium.make")
-    p.add_argument("--hyperparams", type=_json_object, default={}, help="JSON object overriding the tuned defaults")
+    p.add_argument(
+        "--hyperparams",
+        type=_json_object,
+        default={},
+        help="JSON object overriding the tuned defaults (rllib: PPOConfig.training() names, and model_config)",
+    )
     p.add_argument(
         "--physics",
         action=argparse.BooleanOptionalAction,
@@ -479,19 +529,25 @@ def _add_train(sub) -> None:
     p.add_argument("--eval-every", type=int, default=5_000, help="steps between held-out evaluations (learning curve)")
     p.add_argument("--eval-episodes", type=int, default=50)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--ray-address", help="rllib: join this Ray cluster, e.g. 10.0.0.1:6379 (default: a local Ray)")
+    p.add_argument("--env-runners", type=int, help="rllib: RLlib env runners (default: --n-envs when > 1, else 0)")
     p.set_defaults(handler=_train)
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .rl import evaluate_baseline, evaluate_model  # lazy: Gymnasium, PyBullet, stable-baselines3
+    from .rl import RllibUnavailable, evaluate_baseline, evaluate_model  # lazy: Gymnasium, PyBullet, the rl extra
 
     if (args.model is None) == (args.baseline is None):
         print("robotraj evaluate: give exactly one of --model PATH or --baseline NAME", file=sys.stderr)
         return 2
     if args.model:
-        result = evaluate_model(
-            args.model, episodes=args.episodes, seed=args.seed, env_id=args.env, env_kwargs=args.env_kwargs
-        )
+        try:  # the engine (sb3 or rllib) is read from the config.json beside the model
+            result = evaluate_model(
+                args.model, episodes=args.episodes, seed=args.seed, env_id=args.env, env_kwargs=args.env_kwargs
+            )
+        except (RllibUnavailable, FileNotFoundError) as exc:
+            print(f"robotraj evaluate: {exc}", file=sys.stderr)
+            return 2
     else:
         result = evaluate_baseline(
             args.baseline,
@@ -512,8 +568,12 @@ def _add_evaluate(sub) -> None:
     p = sub.add_parser(
         "evaluate", help="success, collisions, duration, tracking error with 95%% intervals on held-out seeds"
     )
-    p.add_argument("--model", help="a model.zip written by robotraj train (its config.json gives the env)")
-    p.add_argument("--baseline", choices=("straight", "random", "heuristic", "cem"))
+    p.add_argument(
+        "--model",
+        help="OUT/model.zip (sb3) or OUT/checkpoint (rllib) written by robotraj train; "
+        "the config.json beside it gives the engine and the env",
+    )
+    p.add_argument("--baseline", choices=("straight", "random", "heuristic", "cem", "oracle"))
     p.add_argument("--env", default=None, help="Gymnasium id (default: the model's, or RoboTraj/ViaPoint2R-v0)")
     p.add_argument("--env-kwargs", type=_json_object, default=None, help="JSON object passed to gymnasium.make")
     p.add_argument("--episodes", type=int, default=100)

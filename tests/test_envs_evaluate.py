@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import robotraj_gym.envs  # noqa: F401 - registers the ids
-from robotraj_gym.rl.baselines import cem_action
+from robotraj_gym.rl.baselines import cem_action, heuristic_action, oracle_action
 from tests.test_envs_copy import same_step, same_value
 
 ONE_STEP = {
@@ -129,6 +129,22 @@ def test_cem_finds_detours_the_straight_move_lacks():
         straight_solved += env.evaluate_actions(straight)[1][0]["success"]
     assert straight_solved == 0  # blocked episodes: the straight move collides
     assert solved >= 0.75 * len(seeds), solved
+
+
+def test_the_oracle_is_at_least_the_heuristic_and_the_straight_action_on_every_episode():
+    """The oracle's search starts from both, so on the judged rewards it never loses to either; over the same
+    episodes it also does at least as well as the smaller cem search on average."""
+    env = gym.make("RoboTraj/ViaPoint2R-v0", physics=False).unwrapped
+    rng = np.random.default_rng(1)
+    gains = []
+    for seed in range(200, 210):
+        env.reset(seed=seed, options={"blocked": seed % 2 == 0})
+        candidates = np.vstack([env.straight_action(), heuristic_action(env), cem_action(env, rng)])
+        oracle = oracle_action(env, rng, population=32, elites=4, iterations=3)
+        judged = env.evaluate_actions(np.vstack([candidates, oracle]))[0]
+        assert judged[3] >= max(judged[0], judged[1]) - 1e-12, judged
+        gains.append(judged[3] - judged[2])
+    assert np.mean(gains) >= -0.02, gains  # a smaller search than cem's, yet not worse on average
 
 
 def test_cem_rejects_bad_settings():

@@ -1,8 +1,10 @@
-"""Training and evaluating stable-baselines3 agents on the RoboTraj envs, and the baselines they face.
+"""Training and evaluating stable-baselines3 (or Ray RLlib) agents on the RoboTraj envs, and the baselines they face.
 
 * :func:`train`: SB3 PPO/SAC/TD3 with vectorised envs, a learning curve on
   held-out seeds, model + config + curve CSV written out (``robotraj train``,
   :func:`robotraj_gym.apps.training.train`, also draws the curve's PNG);
+* :func:`train_rllib`: the same run on Ray RLlib, locally or on a cluster
+  (``robotraj train --engine rllib``, the optional "rllib" extra, docs/rllib.md);
 * :func:`evaluate_model`, :func:`evaluate_baseline` (``robotraj evaluate``):
   success, collision, duration and tracking error with 95% intervals on
   seeds never used in training.
@@ -13,12 +15,17 @@ Tuned defaults live in ``hyperparams/<algo>.yml`` beside this file (RL Baselines
 from .baselines import BASELINES, baseline_policy
 from .config import ALGORITHMS, TrainConfig, default_hyperparams
 from .evaluate import Evaluation, held_out_seeds, run_episodes, summarise, wilson_interval
+from .rllib_engine import ENGINES, RllibConfigError, RllibSettings, RllibUnavailable, train_rllib
 from .train import TrainResult, load_model, make_env_factory, model_policy, train
 
 __all__ = [
     "ALGORITHMS",
     "BASELINES",
+    "ENGINES",
     "Evaluation",
+    "RllibConfigError",
+    "RllibSettings",
+    "RllibUnavailable",
     "TrainConfig",
     "TrainResult",
     "baseline_policy",
@@ -32,6 +39,7 @@ __all__ = [
     "run_episodes",
     "summarise",
     "train",
+    "train_rllib",
     "wilson_interval",
 ]
 

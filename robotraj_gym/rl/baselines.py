@@ -11,19 +11,33 @@
 * ``cem``: the cross-entropy method on the episode's own rewards, without
   physics (:func:`cem_action`): a search baseline, not a policy, since it
   tries hundreds of actions per episode through ``evaluate_actions``.
+* ``oracle``: a wider search on the same rewards (:func:`oracle_action`):
+  the cross-entropy method restarted from the straight and the heuristic
+  action with a larger population, the best of all. It estimates what is
+  achievable in the action space, an upper bound for a policy that acts
+  from the observation alone (which cannot try actions first).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BASELINES", "baseline_policy", "cem_action", "heuristic_action", "sequential_heuristic_action"]
+__all__ = [
+    "BASELINES",
+    "baseline_policy",
+    "cem_action",
+    "heuristic_action",
+    "oracle_action",
+    "sequential_heuristic_action",
+]
 
-BASELINES = ("straight", "random", "heuristic", "cem")
+BASELINES = ("straight", "random", "heuristic", "cem", "oracle")
 
 #: The cross-entropy search's defaults: K actions per round, the best ones kept, rounds,
 #: the first round's spread (in action units), how much of the old spread a round keeps.
 CEM_POPULATION, CEM_ELITES, CEM_ITERATIONS, CEM_INITIAL_STD, CEM_SMOOTHING = 64, 8, 4, 0.5, 0.2
+#: The oracle's search: each restart's population, elites and rounds (three times the cem's budget per restart).
+ORACLE_POPULATION, ORACLE_ELITES, ORACLE_ITERATIONS = 128, 16, 6
 
 
 #: Clearance (m) the heuristic wants between the via polyline and every obstacle.
@@ -111,18 +125,19 @@ def cem_action(
     iterations: int = CEM_ITERATIONS,
     initial_std: float = CEM_INITIAL_STD,
     smoothing: float = CEM_SMOOTHING,
+    start: np.ndarray | None = None,
 ) -> np.ndarray:
     """The best action the cross-entropy method finds for the env's current state.
 
-    A Gaussian over the action Box, centred on the straight action with
+    A Gaussian over the action Box, centred on ``start`` (default: the straight action) with
     ``initial_std`` per entry; each round draws ``population`` actions
     (clipped into the Box), judges them all with
     ``env.evaluate_actions`` (no physics, the env unchanged), and moves the
     Gaussian to the mean and spread of the ``elites`` best, keeping
     ``smoothing`` of the old values. Returns the best action judged in any
-    round (float32), the straight action included, so it is never worse
-    than the straight action on the judged rewards. The judged rewards are the ideal-tracking ones: with physics
-    the executed reward can differ.
+    round (float32), ``start`` included, so it is never worse than ``start``
+    on the judged rewards. The judged rewards are the ideal-tracking ones:
+    with physics the executed reward can differ.
     """
     for name, value, low in (("population", population, 2), ("elites", elites, 1), ("iterations", iterations, 1)):
         if int(value) != value or value < low:
@@ -131,13 +146,13 @@ def cem_action(
         raise ValueError(f"elites must be at most population ({population}), got {elites}")
     space = env.action_space
     low, high = space.low.astype(float), space.high.astype(float)
-    mean = np.asarray(env.straight_action(), dtype=float)
+    mean = np.asarray(env.straight_action() if start is None else start, dtype=float)
     std = np.full(mean.shape, float(initial_std))
     best, best_reward = mean.copy(), -np.inf
     for iteration in range(int(iterations)):
         actions = np.clip(mean + std * rng.standard_normal((int(population), mean.size)), low, high)
         if iteration == 0:
-            actions[0] = mean  # the straight action is judged too: the search never returns worse
+            actions[0] = mean  # the start is judged too: the search never returns worse
         rewards, _ = env.evaluate_actions(actions)
         order = np.argsort(-rewards, kind="stable")
         if rewards[order[0]] > best_reward:
@@ -146,6 +161,36 @@ def cem_action(
         mean = smoothing * mean + (1.0 - smoothing) * top.mean(axis=0)
         std = smoothing * std + (1.0 - smoothing) * top.std(axis=0)
     return best.astype(np.float32)
+
+
+def oracle_action(
+    env,
+    rng: np.random.Generator,
+    *,
+    population: int = ORACLE_POPULATION,
+    elites: int = ORACLE_ELITES,
+    iterations: int = ORACLE_ITERATIONS,
+) -> np.ndarray:
+    """The best action of a wide search on the episode's own rewards: an estimate of what is achievable.
+
+    :func:`cem_action` restarted from the straight action and from the
+    heuristic's (:func:`heuristic_action`, which is the straight action on
+    the 3D arm, where the second restart then starts from the same mean with
+    fresh draws), each with ``population`` actions and ``elites`` kept for
+    ``iterations`` rounds; the best of the restarts' results by
+    ``env.evaluate_actions`` (ties: the first). It sees every candidate's
+    reward before choosing, which no policy acting from the observation can,
+    so it bounds the learned rows from above (up to the search's own misses).
+    """
+    starts = [np.asarray(env.straight_action(), dtype=float), np.asarray(heuristic_action(env), dtype=float)]
+    found = np.array(
+        [
+            cem_action(env, rng, population=population, elites=elites, iterations=iterations, start=start)
+            for start in starts
+        ]
+    )
+    rewards, _ = env.evaluate_actions(found)
+    return found[int(np.argmax(rewards))].astype(np.float32)
 
 
 def baseline_policy(name: str, *, seed: int = 0):
@@ -159,6 +204,8 @@ def baseline_policy(name: str, *, seed: int = 0):
     rng = np.random.default_rng(seed)
     if name == "cem":
         return lambda obs, env: cem_action(env, rng)
+    if name == "oracle":
+        return lambda obs, env: oracle_action(env, rng)
 
     def random_action(obs, env):
         space = env.action_space

@@ -6,16 +6,14 @@ The curve's picture is drawn by :func:`robotraj_gym.plotting.agents.plot_learnin
 
 from __future__ import annotations
 
-import csv
 import importlib.util
 import json
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
-import gymnasium as gym
-
 from .. import envs as _envs  # noqa: F401 - registers the RoboTraj/... ids (also in a fresh SubprocVecEnv worker)
+from ._runs import TrainResult, make_env_factory
+from ._runs import write_curve_csv as _write_csv
 from .config import EVAL_SEED_BASE, TrainConfig
 from .evaluate import run_episodes, summarise
 
@@ -28,38 +26,12 @@ def _algorithm(name: str):
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[name]
 
 
-def make_env_factory(env_id: str, env_kwargs: dict):
-    """A picklable zero-argument env constructor (SubprocVecEnv sends it to workers)."""
-    return _EnvFactory(env_id, dict(env_kwargs))
-
-
-@dataclass(frozen=True)
-class _EnvFactory:
-    env_id: str
-    env_kwargs: dict
-
-    def __call__(self):
-        return gym.make(self.env_id, **self.env_kwargs)
-
-
 def model_policy(model):
     def act(obs, env):
         action, _ = model.predict(obs, deterministic=True)
         return action
 
     return act
-
-
-@dataclass(frozen=True)
-class TrainResult:
-    out: Path
-    model_path: Path
-    config_path: Path
-    curve_csv: Path
-    final_success: float
-    wall_seconds: float
-    curve: tuple = ()  # the curve.csv rows (dicts), for plotting.agents.plot_learning_curve
-    curve_png: Path | None = None  # written by apps.training.train (robotraj train)
 
 
 def _vector_env(config: TrainConfig):
@@ -113,13 +85,6 @@ def _curve_callback(config: TrainConfig, rows: list, csv_path: Path):
     return CurveCallback()
 
 
-def _write_csv(rows: list, csv_path: Path) -> None:
-    with csv_path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-
-
 def train(config: TrainConfig) -> TrainResult:
     """Train, evaluating on held-out seeds as it goes; write everything under ``config.out``."""
     out = Path(config.out)
@@ -162,8 +127,18 @@ def train(config: TrainConfig) -> TrainResult:
 
 
 def load_model(path: str | Path):
-    """Load a saved model; the algorithm is read from the config.json beside it."""
+    """Load a saved model; the engine and algorithm are read from the config.json beside it.
+
+    An rllib run's checkpoint folder loads as :class:`~robotraj_gym.rl.rllib_engine.RllibPolicy`,
+    which has SB3's ``predict``, so :func:`model_policy` drives a model of either engine.
+    """
     path = Path(path)
     config_path = path.with_name("config.json")
+    from .rllib_engine import engine_of  # lazy: the module itself imports no Ray, but imports this one
+
+    if engine_of(config_path) == "rllib":
+        from .rllib_engine import load_rllib_model  # lazy: Ray is the optional "rllib" extra
+
+        return load_rllib_model(path)
     algo = TrainConfig.load(config_path).algo if config_path.exists() else "ppo"
     return _algorithm(algo).load(path, device="cpu"), (TrainConfig.load(config_path) if config_path.exists() else None)

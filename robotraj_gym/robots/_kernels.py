@@ -261,7 +261,7 @@ def _floor_touching(floor, caps, t) -> bool:  # pragma: no cover - compiled
 
 @_compiled
 def _below(values, level) -> bool:  # pragma: no cover - compiled
-    for v in values:
+    for v in values:  # noqa: SIM110 - a loop, not any() over a generator: numba compiles the loop
         if v < level:
             return True
     return False
