@@ -447,11 +447,20 @@ def _positive_int(text: str) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from .apps.training import train  # lazy: Gymnasium, PyBullet, stable-baselines3 (the rl extra)
-    from .rl import RllibConfigError, RllibSettings, RllibUnavailable, TrainConfig  # lazy: Gymnasium and PyBullet
+    from .rl import (  # lazy: Gymnasium and PyBullet
+        RllibConfigError,
+        RllibSettings,
+        RllibUnavailable,
+        TrainConfig,
+        TrainSetupError,
+        check_env_id,
+        check_setup,
+    )
     from .rl.config import HyperparameterError  # lazy: as above
 
     rllib_asked = args.ray_address is not None or args.env_runners is not None
     try:
+        check_env_id(args.env)
         rllib = RllibSettings(args.ray_address, args.env_runners, args.hyperparams) if rllib_asked else None
         if args.engine == "rllib":
             rllib = rllib or RllibSettings(hyperparams=args.hyperparams)
@@ -470,8 +479,9 @@ def _train(args: argparse.Namespace) -> int:
             hyperparams={} if args.engine == "rllib" else args.hyperparams,  # rllib's are RLlib's names
             progress_bar=not args.no_progress,
         )
+        check_setup(config, overwrite=args.overwrite, engine=args.engine)
         result = train(config, engine=args.engine, rllib=rllib)
-    except (RllibConfigError, RllibUnavailable, HyperparameterError) as exc:
+    except (RllibConfigError, RllibUnavailable, HyperparameterError, TrainSetupError) as exc:
         print(f"robotraj train: {exc}", file=sys.stderr)
         return 2
     print(
@@ -513,6 +523,7 @@ def _add_train(sub) -> None:
         help="parallel envs (sb3: SubprocVecEnv when > 1; rllib: env runners when > 1; default: the file's, else 1)",
     )
     p.add_argument("--out", default="runs/viapoint2r", help="folder for model, config and learning curve")
+    p.add_argument("--overwrite", action="store_true", help="replace the run in an --out that is not empty")
     p.add_argument("--env-kwargs", type=_json_object, default={}, help="JSON object passed to gymnasium.make")
     p.add_argument(
         "--hyperparams",

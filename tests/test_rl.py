@@ -232,3 +232,55 @@ def test_sac_the_default_algorithm_trains_and_reloads(tmp_path):
     assert result.model_path.exists() and json.loads(result.config_path.read_text())["algo"] == "sac"
     first = evaluate_model(result.model_path, episodes=3, seed=4)
     assert first.to_json() == evaluate_model(result.model_path, episodes=3, seed=4).to_json()
+
+
+@pytest.mark.parametrize(
+    "extra, says",
+    [
+        (
+            ["--env", "RoboTraj/ViaPoint2r-v0"],
+            "unknown env id 'RoboTraj/ViaPoint2r-v0' (did you mean 'RoboTraj/ViaPoint2R-v0'?)",
+        ),
+        (
+            ["--env-kwargs", '{"physic": false}'],
+            "env kwarg 'physic' is not a setting of RoboTraj/ViaPoint2R-v0 (did you mean 'physics'?)",
+        ),
+        (
+            ["--hyperparams", '{"learnin_rate": 0.001}'],
+            "hyperparameter 'learnin_rate' is not one of SAC's (did you mean 'learning_rate'?)",
+        ),
+        (
+            ["--algo", "ppo", "--hyperparams", '{"n_step": 64}'],
+            "hyperparameter 'n_step' is not one of PPO's (did you mean 'n_steps'?)",
+        ),
+    ],
+)
+def test_cli_train_refuses_a_run_that_cannot_start_and_writes_nothing(extra, says, tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", "--timesteps", "10", "--out", str(out), *extra]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("robotraj train: ") and says in err and "\n" not in err
+    assert not out.exists()
+
+
+def test_cli_train_refuses_timesteps_0_and_an_existing_out_unless_overwrite(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--timesteps", "0", "--out", str(tmp_path / "run")])
+    assert exit_info.value.code == 2 and "--timesteps: must be at least 1, got 0" in capsys.readouterr().err
+    out = tmp_path / "old"
+    out.mkdir()
+    (out / "model.zip").write_text("an earlier run")
+    assert main(["train", "--timesteps", "10", "--out", str(out)]) == 2
+    assert "already exists and is not empty: pass --overwrite" in capsys.readouterr().err
+    assert (out / "model.zip").read_text() == "an earlier run"
+    from robotraj_gym.rl import check_setup
+
+    check_setup(TrainConfig(timesteps=10, out=str(out)), overwrite=True)  # accepted
+    check_setup(TrainConfig(timesteps=10, out=str(tmp_path / "empty")))  # a new folder is fine
+
+
+def test_cli_evaluate_names_a_missing_model(tmp_path, capsys):
+    missing = tmp_path / "nothing" / "model.zip"
+    assert main(["evaluate", "--model", str(missing), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert f"no model at {missing}" in err and err.count("\n") == 1

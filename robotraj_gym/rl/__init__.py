@@ -16,7 +16,16 @@ from .baselines import BASELINES, baseline_policy
 from .config import ALGORITHMS, TrainConfig, default_hyperparams
 from .evaluate import Evaluation, held_out_seeds, run_episodes, summarise, wilson_interval
 from .rllib_engine import ENGINES, RllibConfigError, RllibSettings, RllibUnavailable, train_rllib
-from .train import TrainResult, load_model, make_env_factory, model_policy, train
+from .train import (
+    TrainResult,
+    TrainSetupError,
+    check_env_id,
+    check_setup,
+    load_model,
+    make_env_factory,
+    model_policy,
+    train,
+)
 
 __all__ = [
     "ALGORITHMS",
@@ -28,7 +37,10 @@ __all__ = [
     "RllibUnavailable",
     "TrainConfig",
     "TrainResult",
+    "TrainSetupError",
     "baseline_policy",
+    "check_env_id",
+    "check_setup",
     "default_hyperparams",
     "evaluate_baseline",
     "evaluate_model",

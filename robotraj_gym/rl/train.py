@@ -11,13 +11,24 @@ import json
 import time
 from pathlib import Path
 
+import gymnasium as gym
+
 from .. import envs as _envs  # noqa: F401 - registers the RoboTraj/... ids (also in a fresh SubprocVecEnv worker)
 from ._runs import TrainResult, make_env_factory
 from ._runs import write_curve_csv as _write_csv
 from .config import EVAL_SEED_BASE, TrainConfig
 from .evaluate import run_episodes, summarise
 
-__all__ = ["TrainResult", "load_model", "make_env_factory", "model_policy", "train"]
+__all__ = [
+    "TrainResult",
+    "TrainSetupError",
+    "check_env_id",
+    "check_setup",
+    "load_model",
+    "make_env_factory",
+    "model_policy",
+    "train",
+]
 
 
 def _algorithm(name: str):
@@ -126,6 +137,72 @@ def train(config: TrainConfig) -> TrainResult:
     return TrainResult(out, model_path, config_path, curve_csv, float(rows[-1]["success_rate"]), wall, tuple(rows))
 
 
+class TrainSetupError(ValueError):
+    """A training run that cannot start: what is wrong, with the nearest valid name where there is one."""
+
+
+def _nearest(name: str, known) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _init_parameters(cls) -> set[str]:
+    """Keyword names ``cls.__init__`` takes (its own and, through ``**kwargs``, its bases')."""
+    import inspect
+
+    names: set[str] = set()
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        params = inspect.signature(init).parameters.values()
+        names |= {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)} - {"self"}
+        if not any(p.kind is p.VAR_KEYWORD for p in params):
+            break
+    return names
+
+
+def check_env_id(env_id: str) -> None:
+    """Refuse an env id that is not registered (:class:`TrainSetupError`, with the nearest RoboTraj id)."""
+    if env_id not in gym.registry:
+        ids = [i for i in gym.registry if i.startswith("RoboTraj/")]
+        raise TrainSetupError(f"unknown env id {env_id!r}{_nearest(env_id, ids)}; RoboTraj ids: {', '.join(ids)}")
+
+
+def check_setup(config: TrainConfig, *, overwrite: bool = False, engine: str = "sb3") -> None:
+    """Refuse, before anything is written, a run that cannot start (:class:`TrainSetupError`).
+
+    The env id must be registered, every env kwarg a parameter of the env's
+    constructor, every (sb3) hyperparameter one of the algorithm's, and
+    ``config.out`` new or empty unless ``overwrite``.
+    """
+    from gymnasium.envs.registration import load_env_creator
+
+    check_env_id(config.env_id)
+    spec = gym.spec(config.env_id)
+    creator = load_env_creator(spec.entry_point) if isinstance(spec.entry_point, str) else spec.entry_point
+    if isinstance(creator, type):
+        known = _init_parameters(creator)
+        for name in config.make_kwargs():
+            if name not in known:
+                raise TrainSetupError(
+                    f"env kwarg {name!r} is not a setting of {config.env_id}{_nearest(name, known)}; "
+                    f"it takes: {', '.join(sorted(known))}"
+                )
+    if engine == "sb3":
+        known = _init_parameters(_algorithm(config.algo))
+        for name in config.resolved_hyperparams():
+            if name not in known:
+                raise TrainSetupError(
+                    f"hyperparameter {name!r} is not one of {config.algo.upper()}'s{_nearest(name, known)}"
+                )
+    out = Path(config.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
+        raise TrainSetupError(f"--out {out} already exists and is not empty: pass --overwrite to replace its run")
+
+
 def load_model(path: str | Path):
     """Load a saved model; the engine and algorithm are read from the config.json beside it.
 
@@ -133,6 +210,10 @@ def load_model(path: str | Path):
     which has SB3's ``predict``, so :func:`model_policy` drives a model of either engine.
     """
     path = Path(path)
+    if not path.exists() and not path.with_name(path.name + ".zip").exists():
+        raise FileNotFoundError(
+            f"no model at {path} (robotraj train writes OUT/model.zip, or OUT/checkpoint for rllib)"
+        )
     config_path = path.with_name("config.json")
     from .rllib_engine import engine_of  # lazy: the module itself imports no Ray, but imports this one
 
