@@ -8,9 +8,10 @@ train`` reads them through :class:`TrainConfig`.
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -23,42 +24,70 @@ from robotraj_gym.rl.config import (
 )
 from robotraj_gym.rl.config import parse_policy_kwargs as parse
 
-rl_zoo3 = pytest.importorskip("rl_zoo3")
+if importlib.util.find_spec("rl_zoo3") is None:
+    pytest.skip("rl_zoo3 is not installed (the test extra)", allow_module_level=True)
 ENV_IDS = ("RoboTraj/ViaPoint2R-v0", "RoboTraj/SequentialVia2R-v0", "RoboTraj/ViaPointArm-v0", "RoboTraj/LSPBTuning-v0")
+PROGRESS = (1.0, 0.5, 0.1)
 
+# rl_zoo3 replaces gymnasium's TimeLimit when it is imported (rl_zoo3/gym_patches.py), which would change
+# every env made afterwards in this process: it is only ever imported in a subprocess here.
+ZOO_READER = """
+import json, sys
+import robotraj_gym.envs  # registers the ids the Zoo looks up
+from rl_zoo3.exp_manager import ExperimentManager
 
-def _zoo_hyperparams(algo: str, env_id: str, conf_file: Path) -> dict:
-    """What rl_zoo3's ExperimentManager makes of the entry: the model's keyword arguments, schedules as callables."""
-    from rl_zoo3.exp_manager import ExperimentManager
-
-    import robotraj_gym.envs  # noqa: F401 - registers the ids the Zoo looks up
-
-    manager = ExperimentManager(
-        args=None, algo=algo, env_id=env_id, log_folder="unused", config=str(conf_file), verbose=0
-    )
+out = {}
+for algo, env_id, conf in json.loads(sys.argv[1]):
+    manager = ExperimentManager(args=None, algo=algo, env_id=env_id, log_folder="unused", config=conf, verbose=0)
     hyperparams, _ = manager.read_hyperparameters()
     hyperparams, *_ = manager._preprocess_hyperparams(hyperparams)  # what the Zoo passes to the model
-    return hyperparams
+    row = {}
+    for name, value in hyperparams.items():
+        if callable(value) and not isinstance(value, type):
+            value = {"schedule": [value(p) for p in json.loads(sys.argv[2])]}
+        elif isinstance(value, dict):
+            value = {k: (v.__name__ if isinstance(v, type) else v) for k, v in value.items()}
+        elif isinstance(value, tuple):
+            value = list(value)
+        row[name] = value
+    out[algo + " " + env_id] = row
+print(json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def zoo_values():
+    """Every (algo, env id) entry of the shipped files as rl_zoo3's ExperimentManager makes of it."""
+    cases = [(algo, env_id, str(hyperparams_file(algo))) for algo in ALGORITHMS for env_id in ENV_IDS]
+    done = subprocess.run(
+        [sys.executable, "-c", ZOO_READER, json.dumps(cases), json.dumps(PROGRESS)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 @pytest.mark.parametrize("algo", ALGORITHMS)
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_every_env_id_has_an_entry_that_the_zoo_and_robotraj_read_alike(algo, env_id):
+def test_every_env_id_has_an_entry_that_the_zoo_and_robotraj_read_alike(algo, env_id, zoo_values):
     entry = read_hyperparams(algo, env_id)
     assert entry["policy"] == "MlpPolicy" and entry["n_timesteps"] > 0 and entry["gamma"] == 0.0
     ours = TrainConfig(algo=algo, env_id=env_id).model_kwargs()
-    zoo = _zoo_hyperparams(algo, env_id, hyperparams_file(algo))
+    zoo = dict(zoo_values[f"{algo} {env_id}"])
     for run_key in ("policy", "n_timesteps", "n_envs"):
         zoo.pop(run_key, None)
     assert set(ours) == set(zoo)
     for name, value in ours.items():
         theirs = zoo[name]
-        if callable(value) or callable(theirs):  # schedules: compare along the run (progress remaining 1 -> 0)
-            for progress in (1.0, 0.5, 0.1):
-                expected = theirs(progress) if callable(theirs) else theirs
-                assert (value(progress) if callable(value) else value) == pytest.approx(expected), name
+        if isinstance(theirs, dict) and "schedule" in theirs:  # compared along the run (progress remaining)
+            mine = [value(p) if callable(value) else value for p in PROGRESS]
+            assert mine == pytest.approx(theirs["schedule"]), name
+        elif name == "policy_kwargs":
+            assert {k: (v.__name__ if isinstance(v, type) else v) for k, v in value.items()} == theirs
         else:
-            assert value == theirs, name
+            assert (list(value) if isinstance(value, tuple) else value) == theirs, name
 
 
 def test_the_run_takes_its_length_and_policy_from_the_entry_unless_given():
