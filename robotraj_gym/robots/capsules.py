@@ -1,8 +1,8 @@
-"""Capsule models of the URDF arms' links: batched kinematics and clearance in numpy.
+"""Capsule models of the URDF arms' links: batched kinematics and clearance, without PyBullet.
 
 PyBullet answers "how far is the arm from this obstacle" for one pose at a
 time, against the links' collision meshes. This module answers it for many
-poses at once, in numpy, against **capsules** (a segment swept by a ball)
+poses at once (numpy, its inner loops compiled in :mod:`._kernels`), against **capsules** (a segment swept by a ball)
 fitted once to those meshes:
 
 * :class:`ArmCapsules` is built from a :class:`~robotraj_gym.robots.UrdfArm`
@@ -1179,7 +1179,7 @@ class ArmCapsules:
     def _world_points(self, flat: _F, cols: slice) -> _F:
         """The points ``_local4[:, :, cols]`` (``E`` per capsule, fixed in its link) in the world: ``(E, 3, N, K)`` at ``flat``.
 
-        Contiguous (the kernels' inner loops then run over whole slabs). Compiled
+        Contiguous. Compiled
         (:func:`._kernels.world_points`); an arm with a moving prismatic joint takes
         :meth:`_transforms` in numpy.
         """
