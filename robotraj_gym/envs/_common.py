@@ -21,6 +21,8 @@ from ..validation import choice, number
 
 __all__ = [
     "CLEARANCE_CAP",
+    "CLEARANCE_MARGIN",
+    "DURATION_REFERENCES",
     "OUTCOME_TERMS",
     "PLANNERS",
     "CheckedAction",
@@ -28,6 +30,8 @@ __all__ = [
     "RewardWeights",
     "blank_info",
     "check_action",
+    "clearance_shortfall",
+    "duration_measure",
     "merge_weights",
     "minimum_durations",
     "outcome_from_log",
@@ -403,15 +407,61 @@ def outcome_from_log(log, obstacle_keys, *, acc_ref, grounded_links=frozenset())
 
 
 #: The reward terms :func:`outcome_penalties` charges (0 on a step that executed nothing).
-OUTCOME_TERMS = ("collision", "penetration", "duration", "tracking", "acceleration", "jerk", "joint_limits")
+OUTCOME_TERMS = (
+    "collision",
+    "penetration",
+    "clearance",
+    "duration",
+    "tracking",
+    "acceleration",
+    "jerk",
+    "joint_limits",
+)
+
+#: The dense clearance term charges a run whose smallest obstacle clearance is below this (m).
+CLEARANCE_MARGIN = 0.1
+#: How the duration term measures a run: in seconds, or relative to the episode's straight move.
+DURATION_REFERENCES = ("absolute", "straight")
+#: A straight move shorter than one servo tick (start on the goal) is measured against one tick (s).
+_SHORTEST_REFERENCE = 0.005
 
 
-def outcome_penalties(weights: Mapping[str, float], outcome) -> dict[str, float]:
-    """The reward terms every via-point env charges for an executed trajectory (:data:`OUTCOME_TERMS`)."""
+def clearance_shortfall(min_clearance: float) -> float:
+    """How far (0 to 1) a run came inside :data:`CLEARANCE_MARGIN` of an obstacle: 0 at the margin or beyond, 1 on contact.
+
+    A dense version of the collision penalty: it grows as the arm passes
+    closer, so a near miss already costs a little and a learner sees which
+    way is safer before it ever collides. Penetration is charged apart.
+    """
+    if not math.isfinite(min_clearance):  # no obstacle, or nothing ran
+        return 0.0
+    return float(np.clip((CLEARANCE_MARGIN - min_clearance) / CLEARANCE_MARGIN, 0.0, 1.0))
+
+
+def duration_measure(duration: float, straight_duration: float | None) -> float:
+    """The duration term's measure: seconds, or (with the straight move's duration) ``T / T_straight - 1``.
+
+    Relative to the straight move, a detour of the same shape costs the same
+    on a short move as on a long one, and 0 means as fast as the straight
+    move (negative: faster, e.g. with the duration entry).
+    """
+    if straight_duration is None:
+        return duration
+    return duration / max(straight_duration, _SHORTEST_REFERENCE) - 1.0
+
+
+def outcome_penalties(
+    weights: Mapping[str, float], outcome, straight_duration: float | None = None
+) -> dict[str, float]:
+    """The reward terms every via-point env charges for an executed trajectory (:data:`OUTCOME_TERMS`).
+
+    ``straight_duration`` (s): measure the duration relative to it (:func:`duration_measure`).
+    """
     return {
         "collision": -weights["collision"] * float(outcome.collided),
         "penetration": -weights["penetration"] * outcome.penetration,
-        "duration": -weights["duration"] * outcome.duration,
+        "clearance": -weights["clearance"] * clearance_shortfall(outcome.min_clearance),
+        "duration": -weights["duration"] * duration_measure(outcome.duration, straight_duration),
         "tracking": -weights["tracking"] * outcome.tracking_rms,
         "acceleration": -weights["acceleration"] * outcome.acceleration_cost,
         "jerk": -weights["jerk"] * outcome.jerk_cost,

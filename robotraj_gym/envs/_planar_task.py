@@ -96,6 +96,8 @@ OBSTACLE_RADII = (0.1, 0.125, 0.15, 0.175, 0.2)
 
 _ENDPOINT_MARGIN = 0.05  # start and goal poses clear every obstacle by this (m)
 WITNESS_MARGIN = 0.02  #: a witness trajectory clears every obstacle by this (m)
+#: Clearance (m) the heuristic wants between the via polyline and every obstacle.
+HEURISTIC_MARGIN = 0.05
 _SEGMENT_RESOLUTION = 0.01  # arm motion (m) between two samples of the straight segment
 _BLOCKER_BEYOND_LINK1 = 0.05  # a blocking obstacle lies this far (m) beyond link 1's reach
 _BASE_KEEPOUT = 0.15  # obstacles stay this far (m) outside the base
@@ -345,6 +347,32 @@ class PlanarTask(Task):
                 angle = k * math.pi / 4.0
                 offsets.append(size * via_range * half_range * np.array([math.cos(angle), math.sin(angle)]))
         return offsets
+
+    def heuristic_vias(self, scenario: Scenario, actions: ViaActions, *, full_range: bool) -> NDArray[np.float64]:
+        """The geometric rule's via points ``(K, 2)``: the straight line's, shifted beside the obstacles.
+
+        From the via points evenly on the straight joint-space line, try
+        one common shift of all of them: none first, then 8 directions x 4
+        sizes (:meth:`detour_offsets`, sized by ``actions``' via range, or by
+        the whole half range with ``full_range``), smallest first; keep the
+        first whose polyline start -> vias -> goal keeps the arm
+        :data:`HEURISTIC_MARGIN` from every obstacle by the exact link-circle
+        distance, or else the one with the most clearance. It judges the
+        polyline, not the planned trajectory, whose blends cut its corners.
+        """
+        start, goal = scenario.start, scenario.goal
+        centers, radii = scenario.extra["centers"], scenario.extra["radii"]
+        straight = actions.straight_vias(start, goal)
+        if len(radii) == 0:
+            return straight
+        via_range = 1.0 if full_range else actions.frame.via_range
+        offsets = [np.zeros(2), *self.detour_offsets(actions.frame.half_range, via_range)]
+        vias = straight[None] + np.array(offsets)[:, None, :]
+        ends = np.broadcast_to(start, (len(vias), 1, 2)), np.broadcast_to(goal, (len(vias), 1, 2))
+        clearance = self.polyline_clearance(np.concatenate([ends[0], vias, ends[1]], axis=1), centers, radii)
+        good = np.flatnonzero(clearance >= HEURISTIC_MARGIN)
+        best = int(good[0]) if good.size else int(np.argmax(clearance))
+        return np.clip(vias[best], actions.frame.lower, actions.frame.upper)
 
     def polyline_clearance(self, points: np.ndarray, centers, radii, per_piece: int = 24) -> np.ndarray:
         """Smallest clearance ``(C,)`` along the joint-space polylines ``points`` ``(C, P, 2)``: a quick screen."""

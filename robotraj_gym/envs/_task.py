@@ -80,6 +80,14 @@ class Task(ABC):
         """An action of ``actions`` known to solve ``scenario`` kinematically, or None (none searched by default)."""
         return None
 
+    def heuristic_vias(self, scenario: Scenario, actions: ViaActions, *, full_range: bool) -> NDArray[np.float64]:
+        """The heuristic's via points ``(K, n)`` for ``scenario``: the straight line's unless the task has a rule.
+
+        ``full_range``: search detours over the whole joint range rather than
+        ``actions``' ``via_range`` (the residual frame's anchor).
+        """
+        return actions.straight_vias(scenario.start, scenario.goal)
+
     def goal_error(self, scenario: Scenario, q: NDArray[np.float64]) -> float:
         """How far ``q`` is from the goal: the joint-space distance (rad) unless the task says otherwise."""
         return float(np.linalg.norm(np.asarray(q) - scenario.goal))
@@ -90,9 +98,18 @@ class Task(ABC):
 
     @staticmethod
     def reward_terms(
-        weights: Mapping[str, float], *, invalid: bool, infeasible: bool, success: bool, outcome: Outcome | None
+        weights: Mapping[str, float],
+        *,
+        invalid: bool,
+        infeasible: bool,
+        success: bool,
+        outcome: Outcome | None,
+        straight_duration: float | None = None,
     ) -> dict[str, float]:
-        """Every via-point reward term (0 where not charged): the action's faults, the success bonus, the run's costs."""
+        """Every via-point reward term (0 where not charged): the action's faults, the success bonus, the run's costs.
+
+        ``straight_duration`` (s): charge the duration relative to the straight move's (``duration_reference="straight"``).
+        """
         terms = {
             "invalid": -weights["invalid"] * float(invalid),
             "infeasible": -weights["infeasible"] * float(infeasible),
@@ -101,5 +118,5 @@ class Task(ABC):
         if outcome is None:
             terms.update(dict.fromkeys(OUTCOME_TERMS, 0.0))
         else:
-            terms.update(outcome_penalties(weights, outcome))
+            terms.update(outcome_penalties(weights, outcome, straight_duration))
         return terms

@@ -13,6 +13,7 @@ that could not be computed is NaN (see the env docstrings' info tables).
 
 from __future__ import annotations
 
+import math
 from types import MappingProxyType
 from typing import Any
 
@@ -21,9 +22,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from numpy.typing import ArrayLike, NDArray
 
-from ..planning import Trajectory
+from ..planning import SERVO_PERIOD, Trajectory
 from ..validation import choice, in_range, integer, positive, positive_per_joint
 from ._common import (
+    DURATION_REFERENCES,
     PLANNERS,
     CheckedAction,
     Outcome,
@@ -32,6 +34,8 @@ from ._common import (
     merge_weights,
     outcome_from_log,
     pad_slots,
+    plan_through,
+    try_plan,
     via_error,
 )
 from ._executors import Executor, Run
@@ -48,7 +52,8 @@ VIA_REWARD_WEIGHTS = MappingProxyType(
         "success": 1.0,  # bonus: goal reached, no collision
         "collision": 1.0,  # penalty: any contact with an obstacle, the arm itself or the floor
         "penetration": 5.0,  # per m of the deepest penetration
-        "duration": 0.1,  # per s of motion
+        "clearance": 0.0,  # dense: per unit of shortfall below the 0.1 m clearance margin (0 at it, 1 on contact)
+        "duration": 0.1,  # per s of motion (duration_reference="straight": per unit of T / T_straight - 1)
         "tracking": 1.0,  # per rad of tracking-error RMS
         "acceleration": 0.02,  # per unit of mean (qdd / acc)^2
         "jerk": 0.02,  # per unit of mean (delta qdd / acc)^2 between ticks
@@ -125,8 +130,37 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
     def _new_scenario(self, options: dict[str, Any]) -> Scenario:
         """This episode's scenario, drawn from ``np_random`` (``options`` from :meth:`reset`), with its witness."""
         scenario = self.task.new_scenario(self.np_random, options)
-        scenario.witness = self.task.witness(self.np_random, scenario, self.actions)
+        if self.frame.anchored:  # the residual frame's zero action: the heuristic's plan for this episode
+            scenario.extra["anchor"] = self.task.heuristic_vias(scenario, self.actions.bind(None), full_range=True)
+        if self.duration_reference == "straight":
+            scenario.extra["straight_duration"] = self._straight_duration(scenario)
+        scenario.witness = self.task.witness(self.np_random, scenario, self._bound(scenario))
         return scenario
+
+    def _bound(self, scenario: Scenario) -> ViaActions:
+        """:attr:`actions` with ``scenario``'s anchor bound (the same object for frames without one)."""
+        return self.actions.bind(scenario.extra["anchor"]) if self.frame.anchored else self.actions
+
+    def _episode_actions(self) -> ViaActions:
+        return self._bound(self._require_scenario())
+
+    def _straight_duration(self, scenario: Scenario) -> float:
+        """The straight move's duration (s) at this env's nominal timing: the reference of ``duration_reference="straight"``."""
+        points = np.vstack([scenario.start, self.actions.straight_vias(scenario.start, scenario.goal), scenario.goal])
+        trajectory, _ = try_plan(lambda: plan_through(points, self.planner, v_max=self.v_max, acc=self.acc))
+        duration = self.actions.minimum_duration(points) if trajectory is None else float(trajectory.duration)
+        # as executed: the servo loop runs whole ticks, the last one reaching the end
+        return math.ceil(duration / SERVO_PERIOD - 1e-6) * SERVO_PERIOD
+
+    def heuristic_vias(self) -> NDArray[np.float64]:
+        """The heuristic's via points ``(K, n)`` for this episode (:meth:`~._task.Task.heuristic_vias`, in this env's range).
+
+        In the ``"residual"`` frame they are the anchor, the zero action's via points.
+        """
+        scenario = self._require_scenario()
+        if self.frame.anchored:
+            return np.array(scenario.extra["anchor"])
+        return self.task.heuristic_vias(scenario, self.actions, full_range=False)
 
     def _observe(self, q: NDArray[np.float64], qd: NDArray[np.float64]) -> NDArray[np.float32]:
         """The observation of the arm at ``q``, ``qd`` in the current scenario."""
@@ -148,6 +182,7 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
         return_log: bool,
         render_mode,
         render_size,
+        duration_reference: str = "absolute",
     ) -> None:
         choice("render_mode", render_mode, self.metadata["render_modes"], none_ok=True)
         choice("planner", planner, PLANNERS)
@@ -163,6 +198,7 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
         self.return_log = bool(return_log)
         self.goal_tolerance = float(goal_tolerance)
         self.weights = merge_weights(VIA_REWARD_WEIGHTS, reward_weights)
+        self.duration_reference = choice("duration_reference", duration_reference, DURATION_REFERENCES)
         lower, upper = np.asarray(robot.joint_limits, dtype=float).T
         self.frame = ViaFrame(via_frame, lower, upper, float(via_range))
         v_limit = np.asarray(robot.velocity_limits, dtype=float)
@@ -181,20 +217,20 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
     # --------------------------------------------------------------- actions
     def decode(self, action: np.ndarray, start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, float]:
         """Via points ``(K, n)`` and the asked duration stretch (NaN without a duration entry) of a checked action."""
-        return self.actions.decode(action, start, goal)
+        return self._episode_actions().decode(action, start, goal)
 
     def encode(self, vias: np.ndarray, start: np.ndarray, goal: np.ndarray, stretch: float | None = None) -> np.ndarray:
         """The action (float32) that asks for ``vias`` (and ``stretch`` x the minimum time, default the nominal duration)."""
-        return self.actions.encode(vias, start, goal, stretch)
+        return self._episode_actions().encode(vias, start, goal, stretch)
 
     def straight_action(self) -> np.ndarray:
         """The action whose vias lie evenly on the straight joint-space line of this episode (nominal duration)."""
         s = self._require_scenario()
-        return self.actions.straight(s.start, s.goal)
+        return self._episode_actions().straight(s.start, s.goal)
 
     def plan(self, action: np.ndarray, start: np.ndarray, goal: np.ndarray) -> PlannedAction:
         """``(trajectory or None, message, vias, stretch, minimum_duration)`` for a checked action."""
-        return self.actions.plan(action, start, goal)
+        return self._episode_actions().plan(action, start, goal)
 
     # ------------------------------------------------------------------ step
     def step(self, action: NDArray[np.float32]) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
@@ -309,6 +345,7 @@ class ViaPointEnv(EpisodeStateMixin, gym.Env[NDArray[np.float32], NDArray[np.flo
             infeasible=info["infeasible"],
             success=info["success"],
             outcome=outcome,
+            straight_duration=self._require_scenario().extra.get("straight_duration"),
         )
 
     def _goal_error(self, q: np.ndarray) -> float:

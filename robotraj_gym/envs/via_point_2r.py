@@ -38,7 +38,7 @@ class ViaPoint2REnv(ViaPointEnv):
     arm's plane (circles in it), see :mod:`robotraj_gym.envs._planar_task`
     for how episodes are drawn.
 
-    **Action space**: ``Box(-1, 1, (2 * n_vias + duration_action,), float32)``
+    **Action space**: ``Box(-1, 1, (2 * n_vias + 2 * two_mode + duration_action,), float32)``
 
     ==================  ==========================================================
     entries             meaning
@@ -47,7 +47,19 @@ class ViaPoint2REnv(ViaPointEnv):
                         offset from the point k / (n_vias + 1) of the straight
                         line start -> goal by ``a * via_range * (hi - lo) / 2``
                         (zero action = straight move); ``"absolute"``: ``a``
-                        maps linearly onto ``[lo, hi]``. Clipped to the limits.
+                        maps linearly onto ``[lo, hi]``; ``"residual"``:
+                        offset from the heuristic's via point k by the same
+                        unit (zero action = the heuristic's plan, the rule of
+                        :func:`~robotraj_gym.rl.baselines.heuristic_action`
+                        searched over the whole joint range). Clipped to the
+                        limits.
+    ``two_mode``        ``via_frame="two_mode"`` puts two entries first: the
+                        side (``< 0`` right of the straight line, ``>= 0``
+                        left, in the joint plane scaled by the unit) and the
+                        size ``(a + 1) / 2`` (0 to 1 unit) of a common shift of
+                        every via point along that side's normal; the via
+                        entries above follow as corrections in the line frame.
+                        Size 0 is the straight move on either side.
     last (optional)     with ``duration_action=True``: the duration,
                         ``T = T_min (1 + (a + 1) / 2 * 2)``, from the path's
                         minimum time ``T_min`` at the arm's speed limits
@@ -98,7 +110,12 @@ class ViaPoint2REnv(ViaPointEnv):
             - 0.5 * [joint position or speed limit exceeded]
             - 2.0 * [plan infeasible] - 2.0 * [invalid action]
 
-    ``info["reward_terms"]`` holds every term.
+    ``info["reward_terms"]`` holds every term. Two options are off by
+    default: ``reward_weights={"clearance": w}`` charges ``w`` times how far
+    (0 to 1) the run came inside 0.1 m of an obstacle (a dense version of
+    the collision penalty), and ``duration_reference="straight"`` charges the
+    duration as ``T / T_straight - 1`` (per unit, instead of per second),
+    ``T_straight`` the straight move's duration at the nominal timing.
 
     **Starting state**: at rest at the start configuration; start, goal and
     1-3 obstacles drawn from the reset seed. The draw depends on the seed
@@ -156,7 +173,7 @@ class ViaPoint2REnv(ViaPointEnv):
     **Arguments**: ``n_vias=2``, ``planner="lspb_via"`` (or ``"cubic_via"``,
     ``"quintic_via"``, ``"scurve"``: jerk-limited, stopping at every via
     point, jerk limit ``max_acceleration / 0.1 s``), ``via_frame="line"``, ``via_range=1.0``,
-    ``duration_action=False``, ``physics=True`` (``False``: ideal tracking,
+    ``duration_action=False``, ``duration_reference="absolute"``, ``physics=True`` (``False``: ideal tracking,
     no dynamics), ``collision_check="analytic"`` (with ``physics=False``:
     exact box-circle distances every tick, no PyBullet; ``"pybullet"``: the
     kinematic run of :mod:`robotraj_gym.sim.kinematic`), ``n_obstacles=(1,
@@ -168,6 +185,11 @@ class ViaPoint2REnv(ViaPointEnv):
     PyBullet's window), ``render_size=(320, 240)``.
 
     **Version History**
+
+    * v0, issue L: ``via_frame="residual"`` and ``"two_mode"``, the
+      ``"clearance"`` reward weight (default 0) and ``duration_reference``
+      (default ``"absolute"``) are new; ``reward_terms`` gains the key
+      ``"clearance"``. The defaults and their episodes are unchanged.
 
     * v0, issue N: ``planner="scurve"`` (jerk-limited segments, at rest on
       every via point) joins the planners; the defaults are unchanged.
@@ -206,6 +228,7 @@ class ViaPoint2REnv(ViaPointEnv):
         max_acceleration=4.0,
         goal_tolerance: float = 0.05,
         reward_weights=None,
+        duration_reference: str = "absolute",
         control: str = "position",
         return_log: bool = False,
         render_mode: str | None = None,
@@ -222,6 +245,7 @@ class ViaPoint2REnv(ViaPointEnv):
             speed_fraction=speed_fraction,
             max_acceleration=max_acceleration,
             reward_weights=reward_weights,
+            duration_reference=duration_reference,
             goal_tolerance=goal_tolerance,
             return_log=return_log,
             render_mode=render_mode,

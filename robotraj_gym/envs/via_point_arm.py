@@ -25,7 +25,9 @@ class ViaPointArmEnv(ViaPointEnv):
 
     **Action space**: ``Box(-1, 1, (n_vias * n + duration_action,), float32)``,
     ``n`` the arm's joints; via point k is entries ``k n .. k n + n - 1``,
-    in the frames of :class:`ViaPoint2REnv` (``via_frame="line"`` default).
+    in the frames of :class:`ViaPoint2REnv` (``via_frame="line"`` default;
+    ``"residual"`` offsets the heuristic's plan, which on these arms is the
+    straight move, so it equals ``"line"``; ``"two_mode"`` needs two joints).
 
     **Observation space**: ``Box(float32, (2n + g + 6 + 9 * max_obstacles,))``
     with ``g = n`` (joint goal) or 3 (position goal), values clipped into
@@ -44,7 +46,7 @@ class ViaPointArmEnv(ViaPointEnv):
     ====================  ====================================================
 
     **Reward**, **info**, **episode end**: as :class:`ViaPoint2REnv` (same
-    default weights; ``final_error`` is the tool distance in m for
+    default weights and options, ``duration_reference`` included; ``final_error`` is the tool distance in m for
     ``goal="position"``). Contacts of links other than those resting on the
     floor at home count as collisions (self and floor too).
 
@@ -143,6 +145,7 @@ class ViaPointArmEnv(ViaPointEnv):
         goal_tolerance: float = 0.05,
         position_tolerance: float = 0.02,
         reward_weights=None,
+        duration_reference: str = "absolute",
         control: str = "position",
         return_log: bool = False,
         render_mode: str | None = None,
@@ -172,6 +175,7 @@ class ViaPointArmEnv(ViaPointEnv):
             speed_fraction=speed_fraction,
             max_acceleration=max_acceleration,
             reward_weights=reward_weights,
+            duration_reference=duration_reference,
             goal_tolerance=goal_tolerance,
             return_log=return_log,
             render_mode=render_mode,
