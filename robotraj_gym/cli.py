@@ -485,7 +485,8 @@ def _train(args: argparse.Namespace) -> int:
         print(f"robotraj train: {exc}", file=sys.stderr)
         return 2
     print(
-        f"trained {config.algo} ({args.engine}) on {config.env_id} for {config.timesteps} steps in {result.wall_seconds:.0f} s"
+        f"trained {config.algo} ({args.engine}) on {config.env_id} for {config.timesteps} "
+        f"{'episodes' if config.algo == 'bandit' else 'steps'} in {result.wall_seconds:.0f} s"
     )
     print(f"held-out success at the end: {100 * result.final_success:.0f}%")
     print(f"wrote {result.model_path}, {result.config_path}, {result.curve_csv}, {result.curve_png}")
@@ -502,7 +503,10 @@ def _add_train(sub) -> None:
         help="sb3: stable-baselines3 (default); rllib: Ray RLlib, local or on a cluster (the rllib extra, docs/rllib.md)",
     )
     p.add_argument(
-        "--algo", choices=("ppo", "sac", "td3"), default=None, help="default sac on sb3 (the tuned one), ppo on rllib"
+        "--algo",
+        choices=("ppo", "sac", "td3", "bandit"),
+        default=None,
+        help="default sac on sb3 (the tuned one), ppo on rllib; bandit: the reward-model bandit over candidate plans",
     )
     p.add_argument(
         "--timesteps",

@@ -16,7 +16,7 @@ import sys
 import pytest
 
 from robotraj_gym.rl.config import (
-    ALGORITHMS,
+    SB3_ALGORITHMS,
     HyperparameterError,
     TrainConfig,
     hyperparams_file,
@@ -58,7 +58,7 @@ print(json.dumps(out))
 @pytest.fixture(scope="module")
 def zoo_values():
     """Every (algo, env id) entry of the shipped files as rl_zoo3's ExperimentManager makes of it."""
-    cases = [(algo, env_id, str(hyperparams_file(algo))) for algo in ALGORITHMS for env_id in ENV_IDS]
+    cases = [(algo, env_id, str(hyperparams_file(algo))) for algo in SB3_ALGORITHMS for env_id in ENV_IDS]
     done = subprocess.run(
         [sys.executable, "-c", ZOO_READER, json.dumps(cases), json.dumps(PROGRESS)],
         capture_output=True,
@@ -69,7 +69,7 @@ def zoo_values():
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("algo", ALGORITHMS)
+@pytest.mark.parametrize("algo", SB3_ALGORITHMS)
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_every_env_id_has_an_entry_that_the_zoo_and_robotraj_read_alike(algo, env_id, zoo_values):
     entry = read_hyperparams(algo, env_id)

@@ -374,6 +374,18 @@ class PlanarTask(Task):
         best = int(good[0]) if good.size else int(np.argmax(clearance))
         return np.clip(vias[best], actions.frame.lower, actions.frame.upper)
 
+    def observed_geometry(self, obs: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, goal, centers, radii)`` read back from an observation of :meth:`observe` (float32 precision).
+
+        What a policy that acts from the observation alone knows of the
+        episode's geometry: the arm's joints (the start, before the step),
+        the goal joints and the present obstacle slots' centres and radii.
+        """
+        obs = np.asarray(obs, dtype=float)
+        slots = obs[10 : 10 + _OBSTACLE_FEATURES * self.max_obstacles].reshape(self.max_obstacles, _OBSTACLE_FEATURES)
+        present = slots[:, 3] > 0.5
+        return obs[0:2].copy(), obs[4:6].copy(), slots[present, 0:2].copy(), slots[present, 2].copy()
+
     def polyline_clearance(self, points: np.ndarray, centers, radii, per_piece: int = 24) -> np.ndarray:
         """Smallest clearance ``(C,)`` along the joint-space polylines ``points`` ``(C, P, 2)``: a quick screen."""
         s = np.linspace(0.0, 1.0, per_piece, endpoint=False)[None, None, :, None]

@@ -48,7 +48,7 @@ scenario generators classify episodes with.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -74,6 +74,9 @@ VIA_FRAMES = ("line", "absolute", "residual", "two_mode")
 ANCHORED_FRAMES = ("residual",)
 #: The two_mode frame's leading entries: side, size.
 _MODE_ENTRIES = 2
+
+#: Paths whose minimum time a ViaActions remembers (ViaActions.minimum_durations).
+_FASTEST_REMEMBERED = 512
 
 #: The duration entry a in [-1, 1] asks for T_min * (1 + (a + 1) / 2 * 2): the
 #: path's minimum time at a = -1 up to three times it at a = 1.
@@ -247,6 +250,7 @@ class ViaActions:
     duration_action: bool = False
     #: ``"residual"`` frame: the episode's zero-action via points ``(K, n)`` (:meth:`bind`); None otherwise.
     anchor: np.ndarray | None = None
+    _fastest: dict = field(default_factory=dict, repr=False, compare=False)  # path -> minimum_durations
 
     @property
     def n_joints(self) -> int:
@@ -318,8 +322,20 @@ class ViaActions:
 
     # ---------------------------------------------------------- planning
     def minimum_durations(self, points: np.ndarray) -> np.ndarray:
-        """Segment durations of the fastest plan through ``points`` (:func:`._common.minimum_durations`)."""
-        return minimum_durations(points, self.planner, v_limit=self.v_limit, acc=self.acc)
+        """Segment durations of the fastest plan through ``points`` (:func:`._common.minimum_durations`).
+
+        Remembered for the last few paths: a search that judges one path at
+        several duration entries (the bandit's candidates) plans its minimum
+        time once. The settings are frozen, so the answer for a path never changes.
+        """
+        points = np.asarray(points, dtype=float)
+        key = (points.shape, points.tobytes())
+        found = self._fastest.get(key)
+        if found is None:
+            if len(self._fastest) >= _FASTEST_REMEMBERED:
+                self._fastest.clear()
+            found = self._fastest[key] = minimum_durations(points, self.planner, v_limit=self.v_limit, acc=self.acc)
+        return found.copy()
 
     def minimum_duration(self, points: np.ndarray) -> float:
         """The minimum time T_min (s) of start -> vias -> goal at ``v_limit`` and ``acc``."""

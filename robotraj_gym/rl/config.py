@@ -23,6 +23,7 @@ from typing import Any
 __all__ = [
     "ALGORITHMS",
     "EVAL_SEED_BASE",
+    "SB3_ALGORITHMS",
     "TEST_SEED_BASE",
     "HyperparameterError",
     "TrainConfig",
@@ -31,7 +32,10 @@ __all__ = [
     "read_hyperparams",
 ]
 
-ALGORITHMS = ("ppo", "sac", "td3")
+#: The stable-baselines3 algorithms (which rl_zoo3 trains from the same files too).
+SB3_ALGORITHMS = ("ppo", "sac", "td3")
+#: Everything `robotraj train` trains: the sb3 ones and the reward-model bandit (:mod:`.bandit`).
+ALGORITHMS = (*SB3_ALGORITHMS, "bandit")
 
 #: Seeds of the periodic evaluation during training (the learning curve).
 #: Training envs are seeded with ``seed + rank`` once and then draw every

@@ -98,6 +98,10 @@ def _curve_callback(config: TrainConfig, rows: list, csv_path: Path):
 
 def train(config: TrainConfig) -> TrainResult:
     """Train, evaluating on held-out seeds as it goes; write everything under ``config.out``."""
+    if config.algo == "bandit":
+        from .bandit import train_bandit  # its own learner: no sb3 model or vector env
+
+        return train_bandit(config)
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     config_path = out / "config.json"
@@ -191,7 +195,9 @@ def check_setup(config: TrainConfig, *, overwrite: bool = False, engine: str = "
                     f"env kwarg {name!r} is not a setting of {config.env_id}{_nearest(name, known)}; "
                     f"it takes: {', '.join(sorted(known))}"
                 )
-    if engine == "sb3":
+    if config.algo == "bandit":
+        _check_bandit(config)
+    elif engine == "sb3":
         known = _init_parameters(_algorithm(config.algo))
         for name in config.resolved_hyperparams():
             if name not in known:
@@ -201,6 +207,24 @@ def check_setup(config: TrainConfig, *, overwrite: bool = False, engine: str = "
     out = Path(config.out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())) and not overwrite:
         raise TrainSetupError(f"--out {out} already exists and is not empty: pass --overwrite to replace its run")
+
+
+def _check_bandit(config: TrainConfig) -> None:
+    from dataclasses import fields
+
+    from .bandit import BanditSettings, bandit_support
+
+    env = gym.make(config.env_id, **config.make_kwargs())
+    try:
+        reason = bandit_support(env)
+    finally:
+        env.close()
+    if reason is not None:
+        raise TrainSetupError(f"--algo bandit: {reason}")
+    known = {f.name for f in fields(BanditSettings)}
+    for name in config.resolved_hyperparams():
+        if name not in known:
+            raise TrainSetupError(f"hyperparameter {name!r} is not one of the bandit's{_nearest(name, known)}")
 
 
 def load_model(path: str | Path):
@@ -222,4 +246,8 @@ def load_model(path: str | Path):
 
         return load_rllib_model(path)
     algo = TrainConfig.load(config_path).algo if config_path.exists() else "ppo"
+    if algo == "bandit":
+        from .bandit import BanditPolicy
+
+        return BanditPolicy.load(path), TrainConfig.load(config_path)
     return _algorithm(algo).load(path, device="cpu"), (TrainConfig.load(config_path) if config_path.exists() else None)
