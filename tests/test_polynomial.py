@@ -2,8 +2,12 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 from robotraj_gym.planning import cubic, quintic
+from robotraj_gym.planning.polynomial import cubic_coefficients, quintic_coefficients
 
 
 def test_cubic_meets_position_and_velocity_at_both_ends():
@@ -56,3 +60,32 @@ def test_bad_input(planner):
         planner([0.0, 0.0], [1.0, 1.0], 1.0, vf=[1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match="same number of joints"):
         planner([0.0, 0.0], [1.0], 1.0)
+
+
+# ordinary magnitudes (zero or at least 1e-3): subnormal boundary values are test_extremes' business
+entry = st.one_of(st.just(0.0), st.floats(1e-3, 3.0), st.floats(-3.0, -1e-3))
+vectors = hnp.arrays(float, 7, elements=entry)
+boundary = st.one_of(entry, vectors)
+
+
+@settings(max_examples=200)
+@given(vectors, vectors, st.floats(0.05, 20.0), boundary, boundary, boundary, boundary)
+def test_quintic_ordinary_range_matches_the_general_coefficients(q0, qf, tf, v0, vf, a0, af):
+    """In the ordinary range quintic() writes (Q1) as one product of weights and boundary values
+    (vectors) plus Python-float terms (scalars); it must agree with the general formula
+    quintic_coefficients to rounding, for every mix of zero, scalar and vector boundary values."""
+    traj = quintic(q0, qf, tf, v0=v0, vf=vf, a0=a0, af=af)
+    reference = quintic_coefficients(q0, qf, v0, vf, a0, af, tf)
+    powers = tf ** np.arange(6)[:, None]  # a_k T^k: each term's size over the move
+    scale = 1.0 + np.abs(reference * powers).max()
+    np.testing.assert_allclose(traj.joint_coefficients[0] * powers, reference * powers, rtol=0.0, atol=1e-12 * scale)
+
+
+@settings(max_examples=100)
+@given(vectors, vectors, st.floats(0.05, 20.0), boundary, boundary)
+def test_cubic_ordinary_range_matches_the_general_coefficients(q0, qf, tf, v0, vf):
+    traj = cubic(q0, qf, tf, v0=v0, vf=vf)
+    reference = cubic_coefficients(q0, qf, v0, vf, tf)
+    powers = tf ** np.arange(4)[:, None]
+    scale = 1.0 + np.abs(reference * powers).max()
+    np.testing.assert_allclose(traj.joint_coefficients[0] * powers, reference * powers, rtol=0.0, atol=1e-12 * scale)

@@ -691,3 +691,61 @@ def test_property_quintic_via(problem, rule, accelerations):
         for order in orders:
             values = tr.evaluate(np.linspace(0.0, t[-1], 200), order)
             assert junction_gaps(tr, order).max() <= 1e-8 * scale_of(values)
+
+
+def _feasible_plan(q, t_d, acc):
+    """Craig's plan (the planner's internals) for a problem, or None where it is infeasible."""
+    from robotraj_gym.planning import via_lspb
+
+    acc_mag = via_lspb._acceleration_magnitudes(acc, *q.shape)
+    plan = via_lspb._craig_plan(q, t_d, acc_mag)
+    if via_lspb._violations(plan, t_d).any():
+        return None
+    np.maximum(plan.t_linear, 0.0, out=plan.t_linear)
+    times = np.concatenate([[0.0], np.cumsum(t_d)])
+    return plan, times, acc_mag
+
+
+@settings(max_examples=4 * EXAMPLES)
+@given(via_problems())
+def test_property_breakpoints_need_no_reordering_when_every_line_is_spaced(problem):
+    """lspb_via skips sorting the breakpoints (and clipping them to the duration) when every
+    line lasts at least _SPACED of the duration: there the computed breakpoints must already be
+    in order and within the duration, the same numbers as sorted and clipped ones."""
+    from robotraj_gym.planning import via_lspb
+
+    q, t_d, acc = problem
+    planned = _feasible_plan(q, t_d, acc)
+    if planned is None:
+        event("infeasible")
+        return
+    plan, times, acc_mag = planned
+    spaced = float(plan.t_linear.min()) > via_lspb._SPACED * times[-1]
+    event(f"spaced={spaced}")
+    fixed = via_lspb._pieces(q, times, plan, acc_mag, spaced=False)
+    as_computed = via_lspb._pieces(q, times, _feasible_plan(q, t_d, acc)[0], acc_mag, spaced=True)
+    flat = as_computed[0].reshape(-1, q.shape[1])
+    if spaced:
+        assert (np.diff(flat, axis=0) >= 0.0).all() and (flat <= times[-1]).all()
+        for mine, reference in zip(as_computed, fixed, strict=True):
+            np.testing.assert_array_equal(mine, reference)
+    np.testing.assert_array_equal(as_computed[1][2:], fixed[1][2:])  # the coefficient rows never depend on it
+
+
+def test_touching_blends_keep_their_breakpoints_in_order():
+    """At the smallest feasible acceleration the blends touch (a line of length ~0): rounding
+    must not put a blend's end after the next one's start."""
+    q = np.array([[0.0, 1.0], [1.3, -0.7], [0.2, 0.9], [2.0, 2.0]])
+    t_d = np.array([1.0, 0.7, 1.3])
+    bound = 1.0
+    for _ in range(q.shape[1] + 1):  # each error names one joint's smallest acceleration
+        try:
+            tr = lspb_via(q, durations=t_d, acc=bound)
+            break
+        except InfeasibleTrajectoryError as err:
+            bound = err.bound
+    assert tr.t_linear.min() < 1e-6 * tr.duration
+    jb = tr.joint_breakpoints
+    assert (np.diff(jb, axis=0) >= 0.0).all() and jb.max() <= tr.duration
+    s = tr.sample(0.001)
+    assert np.abs(s.qdd).max() <= bound * (1 + 1e-9)

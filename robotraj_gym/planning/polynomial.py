@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Callable
+from typing import cast
 
 import numpy as np
 import numpy.typing as npt
@@ -171,17 +172,23 @@ def _add_terms(
 ) -> None:
     """``high[i] = rise[i] D + sum of column[i] v`` over ``terms`` (value v, column): the
     top coefficients, a linear map of the boundary values. Scalar values add up in
-    Python and are added once; zero ones cost nothing (rest to rest is one outer product)."""
-    np.multiply.outer(rise, D, out=high)
+    Python and are added once; zero ones cost nothing. Rest to rest is one product
+    of D with the column of weights; vectors as well make one matrix product."""
+    vectors, weights = [D], [rise]
     constant = [0.0] * len(rise)
     for value, column in terms:
         if type(value) is float:
             if value != 0.0:
                 constant = [c + w * value for c, w in zip(constant, column, strict=True)]
         else:
-            high += np.multiply.outer(column, value)
+            vectors.append(cast(FloatArray, value))  # not a Python float: a vector (boundary_values)
+            weights.append(column)
+    if len(vectors) == 1:
+        np.multiply(np.array(rise).reshape(-1, 1), D, out=high)
+    else:
+        np.matmul(np.array(weights).T, np.array(vectors), out=high)
     if any(constant):
-        high += np.array(constant)[:, None]
+        high += np.array(constant).reshape(-1, 1)
 
 
 def _ordinary_cubic(

@@ -15,6 +15,7 @@ flat list of ``p`` numbers is one joint.
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 from collections.abc import Callable
 from typing import NamedTuple
@@ -75,7 +76,8 @@ def _acceleration_magnitudes(acc: npt.ArrayLike, p: int, n: int) -> FloatArray:
 
 # ---------------------------------------------------------------- Craig's LSPB
 class _Plan(NamedTuple):
-    """Craig's quantities for points (P, n) and segment durations (P-1,)."""
+    """Craig's quantities for points (P, n) and segment durations (P-1,): views of one buffer
+    (:func:`_layout`), in which :func:`_pieces` adds what the evaluation table needs."""
 
     v: FloatArray  # (P-1, n) linear-segment velocities
     dv: FloatArray  # (P, n) velocity change across every blend
@@ -83,6 +85,7 @@ class _Plan(NamedTuple):
     t_linear: FloatArray  # (P-1, n) linear durations, negative where blends overlap
     reach: FloatArray  # (P-1, n) segments that start or end at rest: 2 D / (a t_d^2), must be <= 1; zero elsewhere
     padded: FloatArray  # (P+1, n) v with the rest before and after the motion: v is padded[1:-1]
+    buffer: FloatArray  # (_layout(P).rows, n): all of the above and the table's sources
 
 
 # The segments that start or end at rest.
@@ -115,30 +118,16 @@ def _cruise_speed(dist_per_t: FloatArray, reach: FloatArray) -> FloatArray:
     return speed
 
 
-def _half_lspb_speed(dist: FloatArray, t_d: FloatArray, acc: FloatArray, reach: FloatArray) -> FloatArray:
-    """Cruise speed of Craig's first (or, mirrored, last) segment; its reach ratio goes into ``reach``.
-
-    The first segment accelerates from rest for t_1 and then follows the line
-    that reaches the next point at t_d: t_1 = t_d - sqrt(t_d^2 - 2 D / a).
-    That is the first half of a single LSPB moving 2 D in 2 t_d, so eq. 7.6
-    gives it, with reach ratio 2 D / (a t_d^2) <= 1.
-    """
-    dist_per_t = dist / t_d
-    np.divide(2.0 * dist_per_t, acc * t_d, out=reach)
-    return _cruise_speed(dist_per_t, reach)
-
-
 def _single_segment_speed(
-    dist: FloatArray, t_d: FloatArray, acc_start: FloatArray, acc_end: FloatArray
+    dist_per_t: FloatArray, t_d: FloatArray, acc_start: FloatArray, acc_end: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
-    """Cruise speed of a two-point plan whose blends may use different accelerations.
+    """Cruise speed of a two-point plan whose blends may use different accelerations, from ``D / t_d``.
 
     Rising from rest at a_0 and stopping at a_1 covers D = V t_d - V^2 / a_h
     with a_h = 2 a_0 a_1 / (a_0 + a_1): a single LSPB with acceleration a_h,
     so eq. 7.6 again, with reach ratio 4 D / (a_h t_d^2) <= 1.
     """
     acc = 2.0 * acc_start * acc_end / (acc_start + acc_end)
-    dist_per_t = dist / t_d
     reach = 4.0 * dist_per_t / (acc * t_d)
     return _cruise_speed(dist_per_t, reach), reach
 
@@ -148,49 +137,84 @@ def _ends(segments: int) -> slice:
     return slice(0, None, segments - 1) if segments > 1 else slice(0, 1)
 
 
-def _linear_velocities(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _linear_velocities(
+    q: FloatArray, t_d: FloatArray, acc: FloatArray, padded: FloatArray | None = None, reach: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray]:
     """Velocities of the linear segments, padded with the rest at both ends ``(P+1, n)``, and the
     end segments' reach ratios ``(P-1, n)``.
 
     Interior segments: v_jk = (q_k - q_j) / t_djk. The first and last
     segments also contain a whole blend, so they move faster
-    (docs/reference.md, ``#first-and-last-segments``). Row k + 1 of the
+    (docs/reference.md, ``#first-and-last-segments``): v = (D / t_d) / h
+    with h = (1 + sqrt(1 - x)) / 2 (:func:`_cruise_speed`). Row k + 1 of the
     padded array is segment k; rows 0 and P are the zero velocity before
     and after the motion, so the velocity change at every blend is one
-    difference (:func:`_blend_durations`).
+    difference (:func:`_blend_durations`). Given ``padded`` and ``reach``
+    (views of a plan's buffer) are written in place: ``padded``'s first and
+    last rows must hold zeros already, ``reach`` zeros between its first
+    and last row.
     """
-    D = q[1:] - q[:-1]
-    segments = D.shape[0]
+    segments = q.shape[0] - 1
+    if padded is None or reach is None:
+        padded, reach = np.zeros((segments + 2, q.shape[1])), np.zeros((segments, q.shape[1]))
     ends = _ends(segments)
-    padded = np.zeros((segments + 2, D.shape[1]))
     v = padded[1:-1]
+    D = np.subtract(q[1:], q[:-1], out=v)
     if min(t_d.tolist()) > 0.0:
-        np.divide(D, t_d[:, None], out=v)
+        v /= t_d[:, None]
         t_end = t_d[ends, None]
-    else:  # only the v_max timing yields zero-length segments, and only where nothing moves
+    else:  # only the v_max timing yields zero-length segments, and only where nothing moves (D = 0 stays)
         moving = t_d > 0.0
         np.divide(D, t_d[:, None], out=v, where=moving[:, None])
         t_end = np.where(moving[ends], t_d[ends], 1.0)[:, None]  # any stand-in for a length that moves nothing
-    reach = np.zeros(D.shape)
-    rise = D[ends]
     if segments == 1:
-        speed, reach[0] = _single_segment_speed(np.abs(rise[0]), t_end[0], acc[0], acc[1])
-    else:
-        speed = _half_lspb_speed(np.abs(rise), t_end, acc[_ends(segments + 1)], reach[ends])  # first, last point
-    np.copysign(speed, rise, out=v[ends])
+        speed, reach[0] = _single_segment_speed(np.abs(v[0]), t_end[0], acc[0], acc[1])  # |D / t_d|
+        np.copysign(speed, v[0], out=v[0])
+        return padded, reach
+    # first and last segment: the halves of an LSPB (:func:`_end_speeds`), in place on v = D / t_d
+    end_v, end_reach = v[ends], reach[ends]
+    _end_speeds(end_v, end_reach, acc[_ends(segments + 1)], t_end)
     return padded, reach
 
 
-def _blend_durations(padded: FloatArray, acc: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _end_speeds(v: FloatArray, reach: FloatArray, acc: FloatArray, t_d: FloatArray) -> None:
+    """Cruise velocities of Craig's first and last segments, in place, and their reach ratios.
+
+    The first segment accelerates from rest for t_1 and then follows the line
+    that reaches the next point at t_d: t_1 = t_d - sqrt(t_d^2 - 2 D / a).
+    That is the first half of a single LSPB moving 2 D in 2 t_d, so eq. 7.6
+    gives it, with reach ratio x = 2 D / (a t_d^2) <= 1; the last segment
+    mirrors it. ``v`` ``(2, n)`` holds D / t_d and becomes (D / t_d) / h,
+    h = (1 + sqrt(1 - x)) / 2 (:func:`_cruise_speed`); x goes into ``reach``.
+    ``acc`` is ``(2, n)``, ``t_d`` ``(2, 1)``.
+    """
+    np.multiply(acc, 0.5 * t_d, out=reach)
+    np.divide(np.abs(v), reach, out=reach)
+    root = np.subtract(1.0, reach)
+    np.maximum(root, 0.0, out=root)  # infeasible where x > 1: kept finite, the caller reports it
+    np.sqrt(root, out=root)
+    root += 1.0
+    v /= root
+    v *= 2.0  # dividing by h = (1 + root) / 2
+
+
+def _blend_durations(
+    padded: FloatArray,
+    acc: FloatArray,
+    dv: FloatArray | None = None,
+    tb: FloatArray | None = None,
+    abs_dv: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
     """Velocity change (P, n) at every blend and its duration t_k = abs(v_kl - v_jk) / abs(a_k).
 
     The arm starts and ends at rest, so the first blend goes from 0 and the
     last one to 0: the same rule covers Craig's t_1 and t_n, one difference
-    of the padded velocities (:func:`_linear_velocities`).
+    of the padded velocities (:func:`_linear_velocities`). Into ``dv`` and
+    ``tb`` when given, and abs(dv) into ``abs_dv`` (else into ``tb``).
     """
-    dv = np.subtract(padded[1:], padded[:-1])
-    tb = np.abs(dv)
-    tb /= acc
+    dv = np.subtract(padded[1:], padded[:-1], out=dv)
+    speed_change = np.abs(dv, out=abs_dv if abs_dv is not None else tb)
+    tb = np.divide(speed_change, acc, out=tb)
     return dv, tb
 
 
@@ -203,30 +227,69 @@ def _halves(points: int) -> FloatArray:
     return weights
 
 
-def _time_in_blends(tb: FloatArray) -> FloatArray:
-    """How long each segment spends blending (P-1, n): t_j/2 + t_k/2, whole blends at the ends."""
-    part = tb * _halves(tb.shape[0])
+def _time_in_blends(tb: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """How long each segment spends blending (P-1, n): t_j/2 + t_k/2, whole blends at the ends.
+
+    ``out``, when given, is ``(P, n)`` scratch whose first P-1 rows get the result.
+    """
+    part = np.multiply(tb, _halves(tb.shape[0]), out=out)
     taken: FloatArray = np.add(part[:-1], part[1:], out=part[:-1])
     return taken
 
 
-def _linear_durations(t_d: FloatArray, tb: FloatArray) -> FloatArray:
-    """t_jk = t_djk - t_j / 2 - t_k / 2, with whole blends in the first and last segments."""
-    taken = _time_in_blends(tb)
+def _linear_durations(t_d: FloatArray, tb: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """t_jk = t_djk - t_j / 2 - t_k / 2, with whole blends in the first and last segments (``out`` as
+    in :func:`_time_in_blends`)."""
+    taken = _time_in_blends(tb, out)
     t_linear: FloatArray = np.subtract(t_d[:, None], taken, out=taken)
     return t_linear
 
 
+class _Layout(NamedTuple):
+    """Row ranges of a plan's buffer ``(rows, n)``: Craig's quantities, then the sources that
+    :func:`_pieces` gathers the evaluation table from."""
+
+    padded: slice  # P+1 rows: the padded linear velocities, rest at both ends (c_1 of every piece)
+    inf: int  # a row of inf (the end of every joint's last piece), right after padded
+    dv: slice  # P rows
+    abs_dv: slice  # P rows: abs(dv), for the via error
+    tb: slice  # P rows
+    t_linear: slice  # P rows: P-1 of t_linear and a row of scratch
+    reach: slice  # P-1 rows
+    acc: slice  # P rows: signed blend accelerations (2 c_2 of the blends)
+    half_acc: slice  # P rows: c_2 of the blends
+    c0: slice  # 2P rows: where every blend starts, q_k - v_in t_k / 2, then every line, q_k + v_out t_k / 2
+    breaks: slice  # 2P rows: every blend's start and end, point by point
+    rows: int
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(P: int) -> _Layout:
+    """The rows of a plan's buffer for P points, block after block in :class:`_Layout` order."""
+    edges = list(itertools.accumulate((0, P + 1, 1, P, P, P, P, P - 1, P, P, 2 * P, 2 * P)))
+    blocks = [slice(lo, hi) for lo, hi in itertools.pairwise(edges)]
+    padded, _, dv, abs_dv, tb, t_linear, reach, acc, half_acc, c0, breaks = blocks
+    return _Layout(padded, edges[1], dv, abs_dv, tb, t_linear, reach, acc, half_acc, c0, breaks, rows=edges[-1])
+
+
 def _craig_plan(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> _Plan:
-    padded, reach = _linear_velocities(q, t_d, acc)
-    dv, tb = _blend_durations(padded, acc)
-    return _Plan(padded[1:-1], dv, tb, _linear_durations(t_d, tb), reach, padded)
+    P, n = q.shape
+    rows = _layout(P)
+    buffer = np.zeros((rows.rows, n))  # padded's first and last rows, and reach between the end segments
+    buffer[rows.inf] = np.inf
+    padded, reach = _linear_velocities(q, t_d, acc, buffer[rows.padded], buffer[rows.reach])
+    dv, tb = _blend_durations(padded, acc, buffer[rows.dv], buffer[rows.tb], buffer[rows.abs_dv])
+    t_linear = _linear_durations(t_d, tb, buffer[rows.t_linear])
+    return _Plan(padded[1:-1], dv, tb, t_linear, reach, padded, buffer)
 
 
-def _surely_feasible(plan: _Plan, t_d: FloatArray) -> bool:
-    """No :func:`_violations`, in two reductions (NaN makes both fail, so it takes the full check)."""
-    slack = plan.t_linear + _BOUND_RTOL * t_d[:, None]
-    return bool(np.minimum.reduce(slack, axis=None) >= 0.0 and np.maximum.reduce(plan.reach, axis=None) <= _REACH)
+def _shortest_line(plan: _Plan) -> float:
+    """The shortest linear duration when every end segment can be covered, else -inf: at least 0
+    means no :func:`_violations` and nothing to clip (NaN fails that too, so it takes the full check)."""
+    if not np.maximum.reduce(plan.reach, axis=None) <= _REACH:
+        return -math.inf
+    shortest: float = np.minimum.reduce(plan.t_linear, axis=None)
+    return shortest
 
 
 def _violations(plan: _Plan, t_d: FloatArray) -> npt.NDArray[np.bool_]:
@@ -345,8 +408,58 @@ def _with_pseudo_points(q: FloatArray, t_d: FloatArray, acc: FloatArray) -> _Exp
 
 
 # ----------------------------------------------------------------- the pieces
+@functools.lru_cache(maxsize=64)
+def _gather_index(P: int, n: int) -> npt.NDArray[np.intp]:
+    """``(6, n, 2P-1)``: for every entry of the evaluation table, its place in the flat plan buffer.
+
+    Table rows (:func:`~robotraj_gym.planning._pieces.table_of`): piece ends, starts, c_0, c_1,
+    c_2 and 2 c_2, joint by joint, pieces blend 0, line 0, blend 1, ..., blend P-1. A line has
+    no acceleration: its c_2 comes from the zero row in front of the velocities.
+    """
+    rows = _layout(P)
+    m = 2 * P - 1
+    blend, line = np.arange(P), np.arange(P - 1)
+    zero = rows.padded.start
+    index = np.empty((6, m), dtype=np.intp)
+    index[0, :-1] = rows.breaks.start + np.arange(1, m)
+    index[0, -1] = rows.inf
+    index[1] = rows.breaks.start + np.arange(m)
+    index[2, 0::2], index[2, 1::2] = rows.c0.start + blend, rows.c0.start + P + line
+    index[3, 0::2], index[3, 1::2] = rows.padded.start + blend, rows.padded.start + line + 1
+    index[4, 0::2], index[4, 1::2] = rows.half_acc.start + blend, zero
+    index[5, 0::2], index[5, 1::2] = rows.acc.start + blend, zero
+    flat: npt.NDArray[np.intp] = index[:, None, :] * n + np.arange(n)[None, :, None]
+    flat.setflags(write=False)
+    return flat
+
+
+@functools.lru_cache(maxsize=64)
+def _blend_reach(P: int) -> FloatArray:
+    """``(P, 2, 1)``: each blend's start and end as multiples of t_k from its point's time.
+
+    Interior blends are centred on their point (-1/2, 1/2); the first
+    starts at 0 (0, 1), the last ends at the total time (-1, 0).
+    """
+    reach = np.empty((P, 2, 1))
+    reach[:, 0], reach[:, 1] = -0.5, 0.5
+    reach[0] = ((0.0,), (1.0,))
+    reach[-1] = ((-1.0,), (0.0,))
+    reach.setflags(write=False)
+    return reach
+
+
+# Blend starts step back from q_k by v_in t_k / 2, lines step on by v_out t_k / 2.
+_HALF_STEPS = np.array([-0.5, 0.5]).reshape(2, 1, 1)
+_HALF_STEPS.setflags(write=False)
+
+
+# Lines at least this long (relative to the duration) keep the blends in order by far more than
+# the rounding of their ends (a few units in the last place of the duration).
+_SPACED = 1e-12
+
+
 def _pieces(
-    q: FloatArray, times: FloatArray, plan: _Plan, acc: FloatArray
+    q: FloatArray, times: FloatArray, plan: _Plan, acc: FloatArray, *, spaced: bool = False
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Per-joint breakpoints (P, 2, n), the evaluation table of the pieces (blend, line, blend, ...,
     blend) and the signed blend accelerations (P, n).
@@ -360,43 +473,32 @@ def _pieces(
 
     The table ``(6, n, 2P-1)`` is what :func:`~robotraj_gym.planning._pieces.joint_table`
     makes for position, velocity and acceleration (every piece's end and
-    start, c_0, c_1, c_2, 2 c_2), written directly: the coefficients
-    ``(2P-1, 3, n)`` are a view of it.
+    start, c_0, c_1, c_2, 2 c_2): every quantity is computed once per point,
+    on whole ``(P, n)`` blocks of the plan's buffer, and one gather with a
+    cached index lays them out as the table. The coefficients ``(2P-1, 3, n)``
+    are a view of it. ``spaced``: every line lasts at least ``_SPACED`` of the
+    duration, so the breakpoints are in order as computed.
     """
     P, n = q.shape
-    total = times[-1]
-    tb = plan.tb
-    half = 0.5 * tb
-    breaks = np.empty((P, 2, n))
-    np.subtract(times[:, None], half, out=breaks[:, 0])
-    np.add(times[:, None], half, out=breaks[:, 1])
-    breaks[0, 0] = 0.0
-    breaks[0, 1] = tb[0]
-    np.subtract(total, tb[-1], out=breaks[-1, 0])
-    breaks[-1, 1] = total
-    flat = breaks.reshape(2 * P, n)
-    np.maximum.accumulate(flat, axis=0, out=flat)  # rounding must not reorder touching pieces
-    np.minimum(flat, total, out=flat)
-
-    signed_acc = np.sign(plan.dv)
+    rows = _layout(P)
+    buffer = plan.buffer
+    signed_acc = np.sign(plan.dv, out=buffer[rows.acc])
     signed_acc *= acc
-    table = np.empty((6, n, 2 * P - 1))
-    ends, starts, c0, c1, c2, acc2 = table[0], table[1], table[2], table[3], table[4], table[5]
-    ends[:, :-1] = starts[:, 1:] = flat[1:-1].T
-    ends[:, -1] = np.inf  # past every time: the last piece takes the rest
-    starts[:, 0] = 0.0
-    blends, lines = slice(0, None, 2), slice(1, None, 2)
-    v_in = plan.padded[:-1]  # into every blend, from rest for the first
-    shift = v_in * half
-    c0[:, blends] = np.subtract(q, shift, out=shift).T
-    c1[:, blends] = v_in.T
-    acc2[:, blends] = signed_acc.T
-    shift = plan.v * half[:-1]
-    shift += q[:-1]
-    c0[:, lines] = shift.T
-    c1[:, lines] = plan.v.T
-    acc2[:, lines] = 0.0
-    np.multiply(acc2, 0.5, out=c2)
+    np.multiply(signed_acc, 0.5, out=buffer[rows.half_acc])
+    # v_in and v_out of every blend (the last v_out is the rest after the motion): rows k and k+1 of padded
+    step = buffer[rows.c0].reshape(2, P, n)
+    np.multiply(plan.padded[:-1], plan.tb, out=step[0])
+    np.multiply(plan.padded[1:], plan.tb, out=step[1])
+    step *= _HALF_STEPS
+    step += q
+    breaks = buffer[rows.breaks].reshape(P, 2, n)
+    np.multiply(plan.tb[:, None, :], _blend_reach(P), out=breaks)
+    breaks += times[:, None, None]
+    if not spaced:  # rounding must not reorder touching pieces, nor put one past the end
+        flat = buffer[rows.breaks]
+        np.maximum.accumulate(flat, axis=0, out=flat)
+        np.minimum(flat, times[-1], out=flat)
+    table: FloatArray = buffer.reshape(-1).take(_gather_index(P, n))
     return breaks, table, signed_acc
 
 
@@ -567,21 +669,25 @@ def lspb_via(
     expanded = _with_pseudo_points(q, t_d, acc_mag) if pass_through and p > 2 else None
     plan_q, plan_t_d, plan_acc = (q, t_d, acc_mag) if expanded is None else expanded[:3]
     plan = _craig_plan(plan_q, plan_t_d, plan_acc)
-    if not _surely_feasible(plan, plan_t_d):
+    shortest = _shortest_line(plan)
+    if not shortest >= 0.0:
         bad = _violations(plan, plan_t_d)
         if bad.any():
             _raise_infeasible(plan_q, plan_t_d, plan_acc, plan, bad, expanded)
-    np.maximum(plan.t_linear, 0.0, out=plan.t_linear)
-    times = np.zeros(plan_q.shape[0])
+        np.maximum(plan.t_linear, 0.0, out=plan.t_linear)  # within rounding of 0: 0
+        shortest = 0.0
+    times = np.empty(plan_q.shape[0])
+    times[0] = 0.0
     np.add.accumulate(plan_t_d, out=times[1:])
-    breaks, table, signed_acc = _pieces(plan_q, times, plan, plan_acc)
+    breaks, table, signed_acc = _pieces(plan_q, times, plan, plan_acc, spaced=shortest > _SPACED * times[-1])
     corners: slice | npt.NDArray[np.intp]
     if expanded is None:
         via_times, corners = times, slice(1, -1)
     else:
         via_times, corners = np.concatenate([[0.0], np.cumsum(t_d)]), expanded.real[1:-1]
     # at T_k an interior blend is at its middle, off the point by abs(a_k) t_k^2 / 8
-    via_error = float(np.maximum.reduce(np.abs(plan.dv[corners]) * plan.tb[corners], axis=None)) / 8.0 if p > 2 else 0.0
+    abs_dv = plan.buffer[_layout(plan_q.shape[0]).abs_dv]
+    via_error = float(np.maximum.reduce(abs_dv[corners] * plan.tb[corners], axis=None)) / 8.0 if p > 2 else 0.0
     # joints blend for their own times: each keeps its own breakpoints (one joint: shared ones)
     for arr in (breaks, table, plan.tb, plan.t_linear, plan.v, signed_acc, t_d, via_times, plan_q, times):
         arr.setflags(write=False)  # the facts, and the views made of them below, are read-only
