@@ -34,4 +34,12 @@ baselines RoboTraj/ViaPointArm-v0 viapointarm
 train_and_evaluate RoboTraj/LSPBTuning-v0 lspbtuning 20000 --algo sac
 baselines RoboTraj/LSPBTuning-v0 lspbtuning
 
+# The reward-model bandit (issue L): 5 training seeds with the tuned defaults of hyperparams/bandit.yml,
+# each evaluated on two disjoint sets of 100 test seeds (evaluate --seed 0 and --seed 1), paired with the
+# heuristic on the same episodes, free and blocked apart (about 10 minutes per seed on 2 quiet cores).
+for seed in 0 1 2 3 4; do
+    robotraj train --env RoboTraj/ViaPoint2R-v0 --algo bandit --seed "$seed" --no-physics --env-kwargs '{"duration_action": true}' --out "$RUNS/viapoint2r-bandit-$seed" --no-progress --overwrite
+done
+python "$(dirname "$0")/paired_results.py" "$RUNS"/viapoint2r-bandit-{0,1,2,3,4} --sets 0 1 --json "$RUNS/viapoint2r-bandit-paired.json"
+
 python "$(dirname "$0")/results_table.py" "$RUNS" --plot docs/images/viapoint2r-learning.png
