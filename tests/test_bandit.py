@@ -55,7 +55,7 @@ def test_candidates_come_from_the_observation_alone_and_include_the_straight_and
 
 
 def test_the_bandit_refuses_what_it_cannot_train(tmp_path):
-    with pytest.raises(HyperparameterError, match="bandit.yml has no entry for 'RoboTraj/ViaPointArm-v0'"):
+    with pytest.raises(HyperparameterError, match=r"bandit\.yml has no entry for 'RoboTraj/ViaPointArm-v0'"):
         TrainConfig(env_id="RoboTraj/ViaPointArm-v0", algo="bandit", out=str(tmp_path / "run"))
     arm = TrainConfig(env_id="RoboTraj/ViaPointArm-v0", algo="bandit", timesteps=4, n_envs=1, policy="RewardModel")
     with pytest.raises(TrainSetupError, match="no geometry the bandit's candidates can read"):
